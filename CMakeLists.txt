@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.25)
+project(openmocap VERSION 0.1.0 LANGUAGES CXX)
+
+# Why these defaults: the project is built on small 2-core machines, so we
+# favour optimised builds (tests run real data) and ccache when present.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(OPENMOCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(OPENMOCAP_BUILD_BENCH "Build the benchmarks under bench/" ON)
+option(OPENMOCAP_FUZZ "Build libFuzzer targets under fuzz/ (needs clang)" OFF)
+option(OPENMOCAP_NATIVE "Compile with -march=native" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Threads REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(OPENMOCAP_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+# Where tests look for ../shared/data (OPENMOCAP_DATA overrides at run time).
+set(OPENMOCAP_DEFAULT_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
+set(OPENMOCAP_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+
+include(cmake/OpenMoCapModule.cmake)
+
+# Modules, lowest first (ARCHITECTURE.md "Modules, lowest first").
+omc_add_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt ZLIB::ZLIB TBB::tbb Threads::Threads)
+omc_add_module(skeleton DEPS omc_core)
+omc_add_module(io DEPS omc_core omc_skeleton)
+omc_add_module(markers DEPS omc_core)
+omc_add_module(body DEPS omc_core omc_skeleton omc_io omc_markers)
+
+add_subdirectory(apps/openmocap)
+
+if(OPENMOCAP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+
+if(OPENMOCAP_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+if(OPENMOCAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()

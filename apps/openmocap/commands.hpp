@@ -1,0 +1,14 @@
+#pragma once
+// Each subcommand lives in its own cmd_<name>.cpp and registers itself here.
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace omc::cli {
+
+/// Registers a subcommand on `app`. The returned callback runs it and gives
+/// the exit code; main() calls only the one the user chose.
+using Runner = std::function<int()>;
+Runner register_info(CLI::App& app);
+Runner register_demo(CLI::App& app);
+
+}  // namespace omc::cli

@@ -1,0 +1,13 @@
+# Benchmarks (Google Benchmark). Each bench_*.cpp becomes one executable.
+find_package(benchmark QUIET)
+if(NOT benchmark_FOUND)
+  message(STATUS "Google Benchmark not found: benchmarks disabled")
+  return()
+endif()
+file(GLOB _bench CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp")
+foreach(src ${_bench})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE omc_body omc_io omc_skeleton omc_core benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE OPENMOCAP_DEFAULT_DATA_DIR="${OPENMOCAP_DEFAULT_DATA_DIR}")
+endforeach()
