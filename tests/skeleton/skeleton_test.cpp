@@ -1,0 +1,116 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/rotation.hpp"
+#include "openmocap/skeleton/joint_names.hpp"
+#include "openmocap/skeleton/kinematics.hpp"
+#include "openmocap/skeleton/retarget.hpp"
+
+namespace omc {
+namespace {
+
+// Root -> hip (0.1 to the left) -> knee (0.4 down) -> ankle (0.4 down).
+Skeleton leg_chain(double scale = 1.0) {
+  Skeleton s;
+  s.add_joint("Hips", -1, Vec3::Zero());
+  s.add_joint("LeftUpLeg", 0, scale * Vec3(0.1, 0, 0));
+  s.add_joint("LeftLeg", 1, scale * Vec3(0, 0, -0.4));
+  s.add_joint("LeftFoot", 2, scale * Vec3(0, 0, -0.4));
+  return s;
+}
+
+TEST(Skeleton, BuildRules) {
+  Skeleton s = leg_chain();
+  EXPECT_EQ(s.size(), 4);
+  EXPECT_EQ(s.index_of("LeftLeg"), 2);
+  EXPECT_EQ(s.children(0), std::vector<int>{1});
+  EXPECT_THROW(s.index_of("Nope"), Error);
+  EXPECT_THROW(s.add_joint("X", 7, Vec3::Zero()), Error);   // parent later than child
+  EXPECT_THROW(s.add_joint("Y", -1, Vec3::Zero()), Error);  // second root
+  EXPECT_THROW(s.add_joint("LeftLeg", 0, Vec3::Zero()), Error);  // duplicate
+  auto rest = s.rest_positions();
+  EXPECT_TRUE(rest[3].isApprox(Vec3(0.1, 0, -0.8)));
+}
+
+TEST(Kinematics, KneeBendClosedForm) {
+  Skeleton s = leg_chain();
+  std::vector<Quat> local(4, Quat::Identity());
+  // Bend the hip 90 degrees about +X: the leg, pointing -Z, turns to +Y.
+  local[1] = Quat(Eigen::AngleAxisd(kPi / 2, Vec3::UnitX()));
+  Pose pose;
+  forward_kinematics(s, local, Vec3(1, 2, 3), pose);
+  EXPECT_TRUE(pose.positions[0].isApprox(Vec3(1, 2, 3)));
+  EXPECT_TRUE(pose.positions[1].isApprox(Vec3(1.1, 2, 3)));
+  EXPECT_TRUE(pose.positions[2].isApprox(Vec3(1.1, 2.4, 3), 1e-12));
+  EXPECT_TRUE(pose.positions[3].isApprox(Vec3(1.1, 2.8, 3), 1e-12));
+  EXPECT_TRUE(pose.rotations[3].isApprox(local[1]));
+}
+
+TEST(Kinematics, LocalFromWorldInvertsFk) {
+  Skeleton s = leg_chain();
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n(0, 1);
+  std::vector<Quat> local(4);
+  for (auto& q : local) q = Quat(n(rng), n(rng), n(rng), n(rng)).normalized();
+  Pose pose;
+  forward_kinematics(s, local, Vec3::Zero(), pose);
+  std::vector<Quat> back(4);
+  local_from_world(s, pose.rotations, back);
+  for (int j = 0; j < 4; ++j) EXPECT_LT(back[j].angularDistance(local[j]), 1e-9);
+}
+
+TEST(Kinematics, MotionFrameAndErrors) {
+  Skeleton s = leg_chain();
+  Motion m = Motion::identity(2, 4, 120);
+  m.root_positions[1] = Vec3(0, 0, 1);
+  EXPECT_TRUE(forward_kinematics(s, m, 1).positions[3].isApprox(Vec3(0.1, 0, 0.2)));
+  EXPECT_THROW(forward_kinematics(s, m, 2), Error);
+  Motion wrong = Motion::identity(1, 3, 120);
+  EXPECT_THROW(forward_kinematics(s, wrong, 0), Error);
+}
+
+TEST(JointNames, SchemesMapToCanonical) {
+  std::vector<std::string> asf = {"root", "lhipjoint", "lfemur", "lfingers", "thorax", "upperneck"};
+  EXPECT_EQ(detect_joint_naming(asf), JointNaming::Asf);
+  EXPECT_EQ(canonical_joint_names(asf),
+            (std::vector<std::string>{"Hips", "LHipJoint", "LeftUpLeg", "LeftHandFinger1", "Spine1", "Neck1"}));
+  // 3dsMax: "LeftShoulder" is the upper arm and "Neck" is Neck1 there.
+  std::vector<std::string> max = {"Hips", "LeftHip", "LeftCollar", "LeftShoulder", "Chest2", "lowerneck", "Neck",
+                                  "LFingers"};
+  EXPECT_EQ(detect_joint_naming(max), JointNaming::CmuMax);
+  EXPECT_EQ(canonical_joint_names(max),
+            (std::vector<std::string>{"Hips", "LeftUpLeg", "LeftShoulder", "LeftArm", "Spine1", "Neck", "Neck1",
+                                      "LeftHandFinger1"}));
+  std::vector<std::string> mb = {"Hips", "LeftUpLeg", "LeftArm", "LeftHandIndex1", "LeftShoulder"};
+  EXPECT_EQ(detect_joint_naming(mb), JointNaming::Canonical);
+  EXPECT_EQ(canonical_joint_names(mb)[3], "LeftHandFinger1");
+  EXPECT_EQ(canonical_joint_names(mb)[4], "LeftShoulder");
+  std::vector<std::string> daz = {"hip", "abdomen", "lThigh", "lShin", "lEye"};
+  EXPECT_EQ(detect_joint_naming(daz), JointNaming::Daz);
+  EXPECT_EQ(canonical_joint_names(daz), (std::vector<std::string>{"Hips", "LowerBack", "LeftUpLeg", "LeftLeg", "lEye"}));
+  EXPECT_EQ(canonical_cmu_joints().size(), 31u);
+}
+
+TEST(Retarget, KeepsRotationsScalesRoot) {
+  Skeleton src = leg_chain(1.0), dst = leg_chain(1.25);
+  Motion m = Motion::identity(3, 4, 60);
+  for (int f = 0; f < 3; ++f) {
+    m.root_positions[f] = Vec3(f * 0.1, 0, 0.8);
+    m.rotation(f, 2) = Quat(Eigen::AngleAxisd(0.3 * f, Vec3::UnitX()));
+  }
+  RetargetSummary sum;
+  Motion out = retarget(m, src, dst, {}, &sum);
+  EXPECT_NEAR(sum.root_scale, 1.25, 1e-12);
+  EXPECT_EQ(sum.matched_joints, 4);
+  EXPECT_TRUE(out.root_positions[2].isApprox(Vec3(0.25, 0, 1.0)));
+  EXPECT_TRUE(out.rotation(2, 2).isApprox(m.rotation(2, 2)));
+  EXPECT_NEAR(leg_length(dst), 1.0, 1e-12);
+  // With standing root height = leg length, the target's foot is on the floor.
+  Pose p = forward_kinematics(dst, out, 0);
+  EXPECT_NEAR(p.positions[3].z(), 0.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace omc
