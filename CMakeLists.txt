@@ -32,6 +32,13 @@ find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(OPENMOCAP_FUZZ)
+  # Instrument every library for coverage-guided fuzzing and sanitizers.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  set(OPENMOCAP_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+  set(OPENMOCAP_BUILD_BENCH OFF CACHE BOOL "" FORCE)
+endif()
 if(OPENMOCAP_NATIVE)
   add_compile_options(-march=native)
 endif()
