@@ -30,6 +30,14 @@ find_package(fmt REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
+# Embree 3 is the fast ray caster of the capture simulator; the reference
+# Moller-Trumbore backend builds without it.
+find_package(embree 3 QUIET)
+if(embree_FOUND)
+  message(STATUS "Embree ${embree_VERSION}: EmbreeRaycaster enabled")
+else()
+  message(STATUS "Embree not found: only the brute-force ray caster is built")
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(OPENMOCAP_FUZZ)
@@ -55,6 +63,12 @@ omc_add_module(skeleton DEPS omc_core)
 omc_add_module(io DEPS omc_core omc_skeleton)
 omc_add_module(markers DEPS omc_core)
 omc_add_module(body DEPS omc_core omc_skeleton omc_io omc_markers)
+omc_add_module(capture DEPS omc_core omc_skeleton omc_body omc_markers omc_io)
+if(embree_FOUND)
+  target_link_libraries(omc_capture PRIVATE embree)
+  target_compile_definitions(omc_capture PUBLIC OPENMOCAP_HAVE_EMBREE=1)
+endif()
+omc_add_module(dataset DEPS omc_core omc_capture)
 
 add_subdirectory(apps/openmocap)
 

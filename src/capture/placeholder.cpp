@@ -1,0 +1,1 @@
+// placeholder: the capture module lands with the capture-simulation issue

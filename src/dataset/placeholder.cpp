@@ -1,0 +1,1 @@
+// placeholder: the dataset module lands with the capture-simulation issue
