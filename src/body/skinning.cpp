@@ -1,0 +1,119 @@
+#include "openmocap/body/skinning.hpp"
+
+#include <algorithm>
+
+#include "openmocap/core/error.hpp"
+
+namespace omc {
+
+void compute_skinning_matrices(const BodyInstance& body, const Pose& pose, SkinWorkspace& ws) {
+  const int nj = body.joint_count();
+  if (static_cast<int>(pose.positions.size()) != nj || static_cast<int>(pose.rotations.size()) != nj)
+    throw Error("skin: the pose has " + std::to_string(pose.positions.size()) + " joints, the body " +
+                std::to_string(nj));
+  ws.joint_matrices.resize(nj);
+  for (int j = 0; j < nj; ++j) {
+    const Mat3 R = pose.rotations[j].toRotationMatrix();
+    const Vec3 t = pose.positions[j] - R * body.rest_joints[j];
+    ws.joint_matrices[j].leftCols<3>() = R.cast<float>();
+    ws.joint_matrices[j].col(3) = t.cast<float>();
+  }
+}
+
+void skin_vertices(const BodyInstance& body, SkinWorkspace& ws, bool with_normals) {
+  const int nv = body.vertex_count();
+  ws.vertices.resize(nv);
+  if (with_normals) ws.normals.resize(nv);
+  const Mat34f* M = ws.joint_matrices.data();
+  const auto* J = body.weights.joints.data();
+  const auto* W = body.weights.weights.data();
+  const Vec3f* P = body.rest_vertices.data();
+  const Vec3f* N = body.rest_normals.data();
+  Vec3f* out = ws.vertices.data();
+  for (int i = 0; i < nv; ++i) {
+    Mat34f A = W[i][0] * M[J[i][0]];
+    for (int k = 1; k < SkinWeights::kMaxInfluences; ++k) {
+      const float w = W[i][k];
+      if (w == 0.f) break;
+      A.noalias() += w * M[J[i][k]];
+    }
+    out[i] = A.leftCols<3>() * P[i] + A.col(3);
+    if (with_normals) ws.normals[i] = (A.leftCols<3>() * N[i]).normalized();
+  }
+}
+
+void skin(const BodyInstance& body, const Pose& pose, SkinWorkspace& ws, bool with_normals) {
+  compute_skinning_matrices(body, pose, ws);
+  skin_vertices(body, ws, with_normals);
+}
+
+static const std::array<int, 3>& checked_triangle(const BodyInstance& body, const SurfacePoint& p) {
+  if (p.triangle < 0 || p.triangle >= body.triangle_count())
+    throw Error("surface point: triangle " + std::to_string(p.triangle) + " out of range (" +
+                std::to_string(body.triangle_count()) + " triangles)");
+  return body.triangles[p.triangle];
+}
+
+Vec3 rest_normal(const BodyInstance& body, const SurfacePoint& p) {
+  const auto& t = checked_triangle(body, p);
+  Vec3f n = Vec3f::Zero();
+  for (int c = 0; c < 3; ++c) n += p.barycentric[c] * body.rest_normals[t[c]];
+  if (n.norm() < 1e-6f) {
+    const auto& v = body.rest_vertices;
+    n = (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]);
+  }
+  return n.normalized().cast<double>();
+}
+
+Vec3 rest_point(const BodyInstance& body, const SurfacePoint& p) {
+  const auto& t = checked_triangle(body, p);
+  Vec3 x = Vec3::Zero();
+  for (int c = 0; c < 3; ++c) x += double(p.barycentric[c]) * body.rest_vertices[t[c]].cast<double>();
+  return x + double(p.normal_offset) * rest_normal(body, p);
+}
+
+PointBinding bind_point(const BodyInstance& body, const SurfacePoint& p) {
+  const auto& t = checked_triangle(body, p);
+  PointBinding b;
+  b.rest = rest_point(body, p).cast<float>();
+  std::array<std::pair<float, int>, 3 * SkinWeights::kMaxInfluences> all{};
+  int n = 0;
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) {
+      float w = p.barycentric[c] * body.weights.weights[t[c]][k];
+      if (w <= 0) continue;
+      int j = body.weights.joints[t[c]][k];
+      int m = 0;
+      while (m < n && all[m].second != j) ++m;
+      if (m == n) all[n++] = {0.f, j};
+      all[m].first += w;
+    }
+  std::sort(all.begin(), all.begin() + n, [](auto& a, auto& c) { return a.first > c.first; });
+  n = std::min(n, PointBinding::kMaxInfluences);
+  float sum = 0;
+  for (int k = 0; k < n; ++k) sum += all[k].first;
+  if (n == 0 || sum <= 0) {  // barycentric outside the triangle: fall back to the dominant joint
+    b.count = 1;
+    b.joints[0] = static_cast<std::uint16_t>(body.triangle_dominant_joint[p.triangle]);
+    b.weights[0] = 1;
+    return b;
+  }
+  for (int k = 0; k < n; ++k) {
+    b.joints[k] = static_cast<std::uint16_t>(all[k].second);
+    b.weights[k] = all[k].first / sum;
+  }
+  b.count = n;
+  return b;
+}
+
+Vec3 skin_point(const PointBinding& b, const SkinWorkspace& ws) {
+  Mat34f A = Mat34f::Zero();
+  for (int k = 0; k < b.count; ++k) A += b.weights[k] * ws.joint_matrices[b.joints[k]];
+  return (A.leftCols<3>() * b.rest + A.col(3)).cast<double>();
+}
+
+Vec3 skin_point(const BodyInstance& body, const SurfacePoint& p, const SkinWorkspace& ws) {
+  return skin_point(bind_point(body, p), ws);
+}
+
+}  // namespace omc
