@@ -1,1 +1,0 @@
-// placeholder: the capture module lands with the capture-simulation issue
