@@ -42,7 +42,9 @@ int run_demo(const DemoOptions& o) {
   const std::string motion_path = o.motion.empty() ? (assets_dir() / "motions" / "walk.bvh").string() : o.motion;
   MotionFile mf = read_motion(motion_path);
   RetargetSummary rs;
-  Motion motion = retarget(mf.motion, mf.skeleton, body->skeleton, {}, &rs);
+  RetargetOptions ro;
+  ro.target_rest_root_height = body->rest_joints[0].z();
+  Motion motion = retarget(mf.motion, mf.skeleton, body->skeleton, ro, &rs);
   MarkerLayout layout = MarkerLayout::builtin(o.layout);
   auto markers = attach_markers(*body, layout);
   const auto t_setup = clock::now();

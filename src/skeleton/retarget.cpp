@@ -1,6 +1,10 @@
 #include "openmocap/skeleton/retarget.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "openmocap/core/error.hpp"
+#include "openmocap/skeleton/kinematics.hpp"
 #include "openmocap/skeleton/joint_names.hpp"
 
 namespace omc {
@@ -56,6 +60,33 @@ Motion retarget(const Motion& src_motion, const Skeleton& source, const Skeleton
     for (int j = 0; j < target.size(); ++j)
       if (src_of[j] >= 0) out.rotation(f, j) = src_motion.rotation(f, src_of[j]);
     out.root_positions[f] = src_motion.root_positions[f] * scale;
+  }
+  if (std::isfinite(options.target_rest_root_height) && out.frames > 0) {
+    // Foot joints of the target (canonical names).
+    std::vector<int> feet;
+    for (int j = 0; j < target.size(); ++j)
+      if (dst_canon[j] == "LeftFoot" || dst_canon[j] == "LeftToeBase" || dst_canon[j] == "RightFoot" ||
+          dst_canon[j] == "RightToeBase")
+        feet.push_back(j);
+    if (!feet.empty()) {
+      const auto rest = target.rest_positions();  // root at origin
+      double rest_foot = 1e9;
+      for (int j : feet) rest_foot = std::min(rest_foot, rest[j].z());
+      const double target_contact = options.target_rest_root_height + rest_foot;
+      std::vector<double> lows;
+      Pose pose;
+      const int step = std::max(1, out.frames / 400);  // enough frames for a percentile
+      for (int f = 0; f < out.frames; f += step) {
+        forward_kinematics(target, out, f, pose);
+        double low = 1e9;
+        for (int j : feet) low = std::min(low, pose.positions[j].z());
+        lows.push_back(low);
+      }
+      auto k = lows.begin() + static_cast<long>(lows.size() / 10);
+      std::nth_element(lows.begin(), k, lows.end());
+      sum.ground_shift = target_contact - *k;
+      for (auto& r : out.root_positions) r.z() += sum.ground_shift;
+    }
   }
   if (summary) *summary = std::move(sum);
   return out;

@@ -20,7 +20,9 @@ using namespace omc;
 namespace {
 /// Median over sampled frames of the lowest skinned vertex z.
 double median_floor(const BodyInstance& body, const Skeleton& src, const Motion& motion, int frames) {
-  Motion m = retarget(motion, src, body.skeleton);
+  RetargetOptions options;
+  options.target_rest_root_height = body.rest_joints[0].z();
+  Motion m = retarget(motion, src, body.skeleton, options);
   SkinWorkspace ws;
   Pose pose;
   std::vector<double> lows;
@@ -49,9 +51,8 @@ TEST(RetargetBody, RestMotionOfAnotherBodyStandsOnTheFloor) {
     auto mh = MakeHumanModel(test::data_path("body/makehuman")).build();
     const double z = median_floor(*mh, src->skeleton, m, 20);
     std::printf("procedural rest -> MakeHuman: lowest vertex z %.3f m\n", z);
-    // measured 0.058: retarget() scales the root by leg length only (pelvis-to-hip
-    // drop and ankle height differ between bodies)
-    EXPECT_NEAR(z, 0.0, 0.10);
+    // measured 0.000 with grounding (0.058 by leg-length scaling alone)
+    EXPECT_NEAR(z, 0.0, 0.02);
   }
 }
 
@@ -64,7 +65,8 @@ TEST(RetargetBody, CmuWalkKeepsFeetNearTheFloor) {
   auto mh = MakeHumanModel(test::data_path("body/makehuman")).build();
   const double zm = median_floor(*mh, file.skeleton, file.motion, 300);
   std::printf("CMU 02_01 walk: median lowest vertex z: procedural %.3f m, MakeHuman %.3f m\n", zp, zm);
-  EXPECT_NEAR(zp, 0.0, 0.06);
-  EXPECT_NEAR(zm, 0.0, 0.10);  // measured 0.082, see above
+  // measured 0.023 / 0.014 with grounding (0.040 / 0.082 by leg-length scaling alone)
+  EXPECT_NEAR(zp, 0.0, 0.04);
+  EXPECT_NEAR(zm, 0.0, 0.04);
 }
 #endif

@@ -112,5 +112,21 @@ TEST(Retarget, KeepsRotationsScalesRoot) {
   EXPECT_NEAR(p.positions[3].z(), 0.0, 1e-12);
 }
 
+TEST(Retarget, GroundsFeetOnTheTargetFloor) {
+  // The source walks with its ankle joint 0.1 m above the floor; the target
+  // stands with its root 0.9 m up, i.e. its ankle at 0.9 - 0.8 = 0.1 m.
+  Skeleton src = leg_chain(1.0), dst = leg_chain(1.0);
+  Motion m = Motion::identity(50, 4, 60);
+  for (int f = 0; f < 50; ++f) m.root_positions[f] = Vec3(0, 0, 0.9 + (f % 5 == 0 ? 0.0 : 0.05));
+  RetargetOptions o;
+  o.target_rest_root_height = 1.0;  // target ankle rests at 0.2 m
+  RetargetSummary sum;
+  Motion out = retarget(m, src, dst, o, &sum);
+  EXPECT_NEAR(sum.ground_shift, 0.1, 1e-9);
+  EXPECT_NEAR(out.root_positions[0].z(), 1.0, 1e-9);
+  // Without the option the path is unchanged.
+  EXPECT_NEAR(retarget(m, src, dst).root_positions[0].z(), 0.9, 1e-12);
+}
+
 }  // namespace
 }  // namespace omc
