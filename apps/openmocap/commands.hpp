@@ -10,5 +10,7 @@ namespace omc::cli {
 using Runner = std::function<int()>;
 Runner register_info(CLI::App& app);
 Runner register_demo(CLI::App& app);
+Runner register_convert(CLI::App& app);
+Runner register_stats(CLI::App& app);
 
 }  // namespace omc::cli

@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   };
   add(&omc::cli::register_info);
   add(&omc::cli::register_demo);
+  add(&omc::cli::register_convert);
+  add(&omc::cli::register_stats);
 
   try {
     app.parse(argc, argv);
