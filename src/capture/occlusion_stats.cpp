@@ -405,7 +405,10 @@ KlResult kl_divergence(const OcclusionStats& p, const OcclusionStats& q, const K
   for (auto& m : q.markers)
     if (!matched.count(canonical_marker_name(m.name, o.strip_subject_prefix))) r.unmatched_q.push_back(m.name);
   r.matched_markers = static_cast<int>(wp.size());
-  if (wp.empty()) throw Error("KL divergence: no marker name is shared by the two statistics");
+  if (wp.empty())
+    throw Error(fmt::format("KL divergence: no marker name is shared by the two statistics (e.g. '{}' vs '{}'; names "
+                            "are matched after dropping a 'Subject:' prefix, case-insensitively)",
+                            p.markers.empty() ? "" : p.markers[0].name, q.markers.empty() ? "" : q.markers[0].name));
   r.markers = kl(smoothed(wp, o.epsilon), smoothed(wq, o.epsilon));
   // (b) binned gap lengths.
   auto bp = p.binned_gaps(o.gap_bins), bq = q.binned_gaps(o.gap_bins);
