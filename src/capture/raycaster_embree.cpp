@@ -13,6 +13,7 @@
 #include <embree3/rtcore.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <string>
@@ -42,7 +43,10 @@ std::shared_ptr<RTCDeviceTy> shared_device() {
   static std::weak_ptr<RTCDeviceTy> weak;
   std::lock_guard lock(mutex);
   if (auto d = weak.lock()) return d;
-  RTCDevice dev = rtcNewDevice(nullptr);
+  // OPENMOCAP_EMBREE_CONFIG: an Embree device configuration string (e.g.
+  // "threads=1"), for tuning; default: Embree's defaults.
+  const char* config = std::getenv("OPENMOCAP_EMBREE_CONFIG");
+  RTCDevice dev = rtcNewDevice(config && *config ? config : nullptr);
   if (!dev) throw Error(std::string("Embree: rtcNewDevice failed: ") + embree_error_name(rtcGetDeviceError(nullptr)));
   std::shared_ptr<RTCDeviceTy> d(dev, [](RTCDevice x) { rtcReleaseDevice(x); });
   weak = d;
