@@ -22,6 +22,6 @@ function(omc_add_module_tests name)
   endif()
   add_executable(test_${name} ${_src})
   target_link_libraries(test_${name} PRIVATE omc_test_support ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
-  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60
+  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES
     PROPERTIES ENVIRONMENT "OPENMOCAP_SOURCE=${PROJECT_SOURCE_DIR}")
 endfunction()

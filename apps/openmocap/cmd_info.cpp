@@ -105,7 +105,8 @@ Json describe_npz(const fs::path& path) {
     else j["markers"] = m1.shape[1];
   }
   if (auto names = z.find("joint_names"); names != z.end()) j["joints"] = names->second.to_strings();
-  if (auto fps = z.find("fps"); fps != z.end()) j["fps"] = fps->second.to_doubles().at(0);
+  if (auto fps = z.find("fps"); fps != z.end() && fps->second.size() == 1) j["fps"] = fps->second.to_doubles().at(0);
+  else if (j.contains("frames")) j["fps"] = nullptr;  // not stored (official OpenMoCap files)
   return j;
 }
 
