@@ -199,3 +199,18 @@ TEST(CameraRig, ValidateWarnsAboutCamerasInsideTheBodyOrLookingAway) {
   EXPECT_FALSE(any_contains(rig.validate(), "inside the body"));
   EXPECT_TRUE(any_contains(CameraRig({cams[0]}).validate(), "1 camera(s)"));
 }
+
+TEST(CameraRig, FormatsDocExampleLoads) {
+  std::ifstream in(test::source_dir() / "docs" / "FORMATS.md");
+  std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto sec = doc.find("## Camera rig JSON");
+  ASSERT_NE(sec, std::string::npos);
+  const auto a = doc.find("```json\n", sec), b = doc.find("```", a + 8);
+  ASSERT_NE(a, std::string::npos);
+  const CameraRig rig = CameraRig::from_json_text(doc.substr(a + 8, b - a - 8), "FORMATS.md");
+  ASSERT_EQ(rig.size(), 3);
+  for (const auto& c : rig.cameras()) EXPECT_TRUE(c.sees(Vec3(0, 0, 1))) << c.name;
+  EXPECT_DOUBLE_EQ(rig.camera(1).hfov_deg, 70);
+  EXPECT_TRUE(rig.camera(2).forward().isApprox(Vec3(1, 0, 0), 1e-9));
+  EXPECT_TRUE(rig.validate().empty());
+}
