@@ -112,7 +112,8 @@ TEST_P(MarkerAttachment, DominantJointIsOneOfTheSegments) {
     EXPECT_EQ(m.dominant_joint, int(m.binding.joints[0]));
     const bool ok = std::find(spec.segments.begin(), spec.segments.end(), bj) != spec.segments.end() ||
                     std::find(spec.segments.begin(), spec.segments.end(), tj) != spec.segments.end();
-    EXPECT_TRUE(ok) << spec.name << " rides on " << bj << " (triangle: " << tj << ")";
+    EXPECT_TRUE(ok) << spec.name << " rides on " << bj << " (triangle: " << tj << ") at " << m.rest_position.transpose()
+                    << " tri " << m.point.triangle << " dom " << m.dominant_joint << " w " << m.binding.weights[0];
     float sum = 0;
     for (int k = 0; k < m.binding.count; ++k) sum += m.binding.weights[k];
     EXPECT_NEAR(sum, 1.f, 1e-5f) << spec.name;
