@@ -46,7 +46,7 @@ std::shared_ptr<const BodyInstance> ProceduralModel::build(const BodyShape& s) c
 
   // Joint positions for the T-pose (before the floor shift), world frame.
   const int nj = int(names.size());
-  std::vector<Vec3> J(nj), T(nj);
+  std::vector<Vec3> J(nj, Vec3::Zero()), T(nj, Vec3::Zero());
   const double s20 = 0.34202, c20 = 0.939693;
   const double thigh = 0.43 * k * leg, shin = 0.42 * k * leg;
   J[idx("Hips")] = Vec3(0, 0, 0);

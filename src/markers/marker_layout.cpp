@@ -75,7 +75,9 @@ MarkerLayout MarkerLayout::load(const std::filesystem::path& path) {
     specs.push_back(std::move(spec));
   }
   // Second pass: mirror images (X negated, sides of joint names swapped).
-  for (auto& [name, source] : mirrored) {
+  for (const auto& entry : mirrored) {
+    const std::string& name = entry.first;
+    const std::string& source = entry.second;
     auto it = std::find_if(specs.begin(), specs.end(), [&](const MarkerSpec& s) { return s.name == source; });
     if (it == specs.end())
       throw Error::in_file(file, fmt::format("marker '{}' mirrors unknown marker '{}'", name, source));
