@@ -150,6 +150,40 @@ void BM_PartRays(benchmark::State& state, RaycasterKind kind) {
 BENCHMARK_CAPTURE(BM_PartRays, embree, RaycasterKind::Embree)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_PartRays, bruteforce, RaycasterKind::BruteForce)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
+// The paper's eq. 4 taken literally: the closest hit over all triangles
+// (nearest_hit), then t_closest < distance - epsilon; early exit over cameras.
+void BM_PartRaysClosestHit(benchmark::State& state, RaycasterKind kind) {
+  const Scene& s = scene();
+  FrameState f;
+  forward_kinematics(s.body->skeleton, s.motion, 300, f.pose);
+  skin(*s.body, f.pose, f.ws);
+  skin_markers(s.markers, f.ws, f.markers);
+  auto rc = make_raycaster(kind);
+  rc->set_mesh(f.ws.vertices.data(), s.body->vertex_count(), s.body->triangles.data(), s.body->triangle_count());
+  const float eps = VisibilityOptions{}.epsilon;
+  std::int64_t rays = 0;
+  for (auto _ : state) {
+    for (const auto& m : f.markers) {
+      const Vec3f p = m.cast<float>();
+      int seen = 0, c = 0;
+      const int nc = s.rig.size();
+      for (; c < nc && seen < 2 && seen + (nc - c) >= 2; ++c) {
+        const CameraView& v = s.rig.views()[c];
+        if (!v.sees(p)) continue;
+        ++rays;
+        const float d = (p - v.position).norm();
+        seen += !(rc->nearest_hit(v.position, (p - v.position) / d, d).t < d - eps);
+      }
+      benchmark::DoNotOptimize(seen);
+    }
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["rays/frame"] = double(rays) / double(state.iterations());
+  state.SetLabel("closest hit over all triangles (paper eq. 4), scalar loop; early exit over cameras");
+}
+BENCHMARK_CAPTURE(BM_PartRaysClosestHit, embree, RaycasterKind::Embree)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_PartRaysClosestHit, bruteforce, RaycasterKind::BruteForce)->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();
