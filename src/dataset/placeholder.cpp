@@ -1,1 +1,0 @@
-// placeholder: the dataset module lands with the capture-simulation issue
