@@ -12,5 +12,7 @@ Runner register_info(CLI::App& app);
 Runner register_demo(CLI::App& app);
 Runner register_convert(CLI::App& app);
 Runner register_stats(CLI::App& app);
+Runner register_synth(CLI::App& app);
+Runner register_layouts(CLI::App& app);
 
 }  // namespace omc::cli

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   add(&omc::cli::register_demo);
   add(&omc::cli::register_convert);
   add(&omc::cli::register_stats);
+  add(&omc::cli::register_synth);
+  add(&omc::cli::register_layouts);
 
   try {
     app.parse(argc, argv);
