@@ -11,3 +11,6 @@ foreach(src ${_fuzz})
   target_link_libraries(${name} PRIVATE omc_body omc_io omc_markers omc_skeleton omc_core)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+# `fuzzers` builds only the fuzz targets (not the CLI or the libraries' users).
+string(REGEX REPLACE "[^;]*/(fuzz_[^;/]*)\\.cpp" "\\1" _names "${_fuzz}")
+add_custom_target(fuzzers DEPENDS ${_names})

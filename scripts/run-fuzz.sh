@@ -10,7 +10,7 @@ data="${OPENMOCAP_DATA:-../shared/data}"
 build=build-fuzz
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_COMPILER=clang++-14 -DOPENMOCAP_FUZZ=ON >/dev/null
-cmake --build "$build" -j2 >/dev/null
+cmake --build "$build" -j2 --target fuzzers >/dev/null
 
 seed_files() {  # target -> shared files that seed its corpus
   case "$1" in
@@ -19,7 +19,8 @@ seed_files() {  # target -> shared files that seed its corpus
     fuzz_bvh) ls "$data"/motions/cmu/*.bvh 2>/dev/null | head -2 ;;
     fuzz_asf_amc) ls "$data"/motions/cmu-asfamc/*.asf 2>/dev/null | head -3 ;;
     fuzz_obj) ;;
-    fuzz_json) ls assets/layouts/*.json assets/rigs/*.json 2>/dev/null ;;
+    fuzz_npz) ls "$data"/openmocap-official/*.npz 2>/dev/null ;;
+    fuzz_makehuman_target) ls "$data"/body/makehuman/targets/breast/*.target.gz 2>/dev/null | head -1 ;;
   esac
 }
 
@@ -30,7 +31,10 @@ for exe in "$build"/bin/fuzz_*; do
   mkdir -p "$corpus"
   for f in $(seed_files "$name"); do
     # Keep seeds small so that each run explores rather than parses.
-    head -c 65536 "$f" > "$corpus/seed_$(basename "$f")"
+    case "$f" in
+      *.gz) gzip -dc "$f" | head -c 65536 > "$corpus/seed_$(basename "$f" .gz)" ;;
+      *) head -c 65536 "$f" > "$corpus/seed_$(basename "$f")" ;;
+    esac
   done
   [ -d "fuzz/seeds/$name" ] && cp fuzz/seeds/"$name"/* "$corpus"/ 2>/dev/null || true
   echo "fuzz: $name for ${seconds}s"
