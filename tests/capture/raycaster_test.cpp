@@ -73,7 +73,7 @@ TEST(Raycaster, BadMeshIsRejected) {
     auto rc = make_raycaster(k);
     const std::vector<std::array<int, 3>> bad = {{0, 1, 3}};
     EXPECT_THROW(rc->set_mesh(kTri.data(), 3, bad.data(), 1), Error) << to_string(k);
-    if (k == RaycasterKind::Embree) EXPECT_THROW(rc->update_vertices(kTri.data()), Error);
+    if (k == RaycasterKind::Embree) { EXPECT_THROW(rc->update_vertices(kTri.data()), Error); }
   }
 }
 

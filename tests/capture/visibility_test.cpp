@@ -58,7 +58,7 @@ TEST(Visibility, CountsAndMinCamerasWithAWall) {
       EXPECT_EQ(vis[0], min <= 2 ? 1 : 0) << min;
       EXPECT_EQ(vis[1], 0);
       EXPECT_LE(cnt[0], 2);
-      if (vis[0]) EXPECT_EQ(cnt[0], min);
+      if (vis[0]) { EXPECT_EQ(cnt[0], min); }
       EXPECT_LT(e.frustum_tests, 8);
     }
   }
@@ -89,7 +89,7 @@ TEST_F(SequenceVisibilityTest, EarlyExitGivesTheSameVerdictsWithFewerRays) {
     for (size_t i = 0; i < all.visible.size(); ++i) {
       ASSERT_EQ(all.visible[i], all.camera_counts[i] >= 2) << i;
       ASSERT_LE(fast.camera_counts[i], all.camera_counts[i]);
-      if (fast.visible[i]) ASSERT_EQ(fast.camera_counts[i], 2);
+      if (fast.visible[i]) { ASSERT_EQ(fast.camera_counts[i], 2); }
     }
     EXPECT_EQ(all.positions, fast.positions);
     EXPECT_LT(fast.stats.rays * 1.5, all.stats.rays);
