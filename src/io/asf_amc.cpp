@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/skeleton/joint_names.hpp"
 
@@ -37,14 +38,7 @@ void tokens(std::string_view line, std::vector<std::string_view>& out, bool pare
   }
 }
 
-bool parse_number(std::string_view t, double& v) {
-  const char* b = t.data();
-  const char* e = b + t.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e) return false;
-  auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
-}
+bool parse_number(std::string_view t, double& v) { return parse_double(t, v); }
 
 double number(const std::string& file, std::int64_t line, std::string_view t, const char* what,
               bool allow_inf = false) {

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/skeleton/joint_names.hpp"
 
@@ -28,15 +29,7 @@ bool iequals(std::string_view a, std::string_view b) {
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
 
-// Parses a whole token as a double (a leading '+' is accepted).
-bool parse_number(std::string_view t, double& v) {
-  const char* b = t.data();
-  const char* e = b + t.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e) return false;
-  auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
-}
+bool parse_number(std::string_view t, double& v) { return parse_double(t, v); }
 
 struct Token {
   std::string_view text;
