@@ -13,6 +13,7 @@
 #include "openmocap/body/skinning.hpp"
 #include "openmocap/capture/camera_rig.hpp"
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/file.hpp"
 #include "openmocap/core/parallel.hpp"
 #include "openmocap/core/progress.hpp"
 #include "openmocap/markers/marker_layout.hpp"
@@ -70,8 +71,47 @@ std::vector<fs::path> collect_motion_files(const std::vector<fs::path>& inputs) 
   return out;
 }
 
+namespace {
+
+// The motion frame (0-based) that a 1-based line of a BVH or AMC file
+// holds, or -1: BVH frames follow the "Frame Time:" line; an AMC frame
+// starts at a line holding only its (1-based) frame number.
+std::int64_t frame_of_line(const fs::path& file, std::int64_t line) {
+  const std::string text = read_file(file);
+  const auto lines = split_lines(text);
+  if (line < 1 || line > static_cast<std::int64_t>(lines.size())) return -1;
+  auto trim = [](std::string_view v) {
+    while (!v.empty() && std::isspace(static_cast<unsigned char>(v.front()))) v.remove_prefix(1);
+    while (!v.empty() && std::isspace(static_cast<unsigned char>(v.back()))) v.remove_suffix(1);
+    return v;
+  };
+  if (lower_ext(file) == ".bvh") {
+    for (std::int64_t i = 0; i < line; ++i)
+      if (trim(lines[size_t(i)]).rfind("Frame Time", 0) == 0) return line - (i + 1) - 1;
+    return -1;
+  }
+  for (std::int64_t i = line - 1; i >= 0; --i) {
+    const auto v = trim(lines[size_t(i)]);
+    if (!v.empty() && std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      return std::stoll(std::string(v)) - 1;
+  }
+  return -1;
+}
+
+}  // namespace
+
 MotionFile read_capture_motion(const fs::path& file, int max_frames, int* first_frame) {
-  MotionFile mf = read_motion(file);
+  MotionFile mf;
+  try {
+    mf = read_motion(file);
+  } catch (const Error& e) {
+    // The readers reject NaN at the line; name the frame too.
+    if (!e.line() || e.message().find("finite") == std::string::npos) throw;
+    const auto frame = frame_of_line(file, *e.line());
+    if (frame < 0) throw;
+    throw Error::at_line(e.file(), *e.line(),
+                         fmt::format("{} (NaN or infinity in motion frame {}, 0-based)", e.message(), frame));
+  }
   const int first = std::min(mf.reference_frames, mf.motion.frames);
   const int avail = mf.motion.frames - first;
   const int n = max_frames > 0 ? std::min(max_frames, avail) : avail;
@@ -119,7 +159,6 @@ Json synth_settings_json(const SynthOptions& o) {
           {"shapes_per_split", o.shapes},
           {"seed", o.seed},
           {"max_frames", o.max_frames},
-          {"processes", o.shard_count},
           {"val_fraction", o.splits.val_fraction},
           {"test_fraction", o.splits.test_fraction},
           {"split_seed", o.splits.split_seed},
@@ -233,7 +272,9 @@ SynthSummary run_synth(const SynthOptions& o) {
   settings["rig_name"] = rig_name;
   settings["rig_cameras"] = rig.size();
   fs::create_directories(o.out);
-  save_json(o.out / "manifest.json", manifest_json(plan, settings));
+  Json manifest = manifest_json(plan, settings);
+  manifest["processes"] = o.shard_count;
+  save_json(o.out / "manifest.json", manifest);
 
   // This process's shards, grouped by motion (one task reads a motion once).
   std::vector<int> mine;
