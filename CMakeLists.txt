@@ -69,6 +69,17 @@ if(embree_FOUND)
   target_compile_definitions(omc_capture PUBLIC OPENMOCAP_HAVE_EMBREE=1)
 endif()
 omc_add_module(dataset DEPS omc_core omc_capture)
+# The runtime solver (Eigen inference, model files, metrics) needs no libtorch;
+# training does, and lives in its own module.
+omc_add_module(solver DEPS omc_core omc_skeleton omc_markers)
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  message(STATUS "libtorch found: the train module is built")
+  omc_add_module(train DEPS omc_solver omc_dataset "${TORCH_LIBRARIES}")
+  target_compile_definitions(omc_train PUBLIC OPENMOCAP_HAVE_TORCH=1)
+else()
+  message(STATUS "libtorch not found: training is disabled")
+endif()
 
 add_subdirectory(apps/openmocap)
 

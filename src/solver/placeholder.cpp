@@ -1,0 +1,1 @@
+// placeholder: the solver module lands with the solver issue

@@ -1,0 +1,1 @@
+// placeholder: the train module lands with the solver issue
