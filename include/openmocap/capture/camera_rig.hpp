@@ -14,6 +14,7 @@
 // a separate test (raycaster.hpp, visibility.hpp).
 //
 // World: metres, Z up, the capture volume centred at the origin on the floor.
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <string>
