@@ -31,7 +31,7 @@ void parse_shard(const std::string& text, int& index, int& count) {
 Runner register_synth(CLI::App& app) {
   auto* sub = app.add_subcommand("synth", "Generate a CMU-Occlu style dataset: ray-traced occlusion on skinned bodies");
   static std::vector<std::string> motions;
-  static std::string out, body = "makehuman", assets, layout = "cmu41", rig = "ring12", raycaster, json_out, shard,
+  static std::string out, body = "makehuman", assets, layout = "cmu41", rig = "sparse4", raycaster, json_out, shard,
                           reference;
   static int shapes = 1, max_frames = 0;
   static std::uint64_t seed = 0;
@@ -45,7 +45,7 @@ Runner register_synth(CLI::App& app) {
   sub->add_option("--body", body, "Body model: makehuman or procedural")->check(CLI::IsMember({"makehuman", "procedural"}));
   sub->add_option("--assets", assets, "MakeHuman assets folder (default ../shared/data/body/makehuman)");
   sub->add_option("--layout", layout, "Marker layout: cmu41, sfu53 or a layout JSON");
-  sub->add_option("--rig", rig, "Camera rig preset (ring8, ring12, ring16, sparse4, sparse6) or rig JSON");
+  sub->add_option("--rig", rig, "Camera rig preset (ring8, ring12, ring16, sparse4 (default), sparse6) or rig JSON");
   sub->add_option("--raycaster", raycaster, "embree or mt (Moller-Trumbore brute force); default embree when built");
   sub->add_option("--shapes", shapes, "Body shapes per split (= bodies per motion)")->check(CLI::PositiveNumber);
   sub->add_option("--seed", seed, "Seed of shapes, placement jitter and corruption");

@@ -50,7 +50,10 @@ struct SynthOptions {
   BodyKind body = BodyKind::MakeHuman;
   std::filesystem::path assets;   ///< MakeHuman folder (empty: default_makehuman_dir())
   std::string layout = "cmu41";   ///< MarkerLayout::builtin name or path
-  std::string rig = "ring12";     ///< CameraRig::preset name or path
+  /// CameraRig::preset name or path. Default sparse4: like the paper's four
+  /// KL-chosen cameras it occludes like a real capture; ring12 hides almost
+  /// nothing on a walk (docs/RESULTS.md).
+  std::string rig = "sparse4";
   RaycasterKind raycaster = embree_available() ? RaycasterKind::Embree : RaycasterKind::BruteForce;
   int shapes = 1;                 ///< bodies per split pool = bodies per motion
   std::uint64_t seed = 0;

@@ -1,1 +1,0 @@
-// placeholder: the solver module lands with the solver issue

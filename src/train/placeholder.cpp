@@ -1,1 +1,0 @@
-// placeholder: the train module lands with the solver issue
