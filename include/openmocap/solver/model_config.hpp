@@ -1,0 +1,87 @@
+#pragma once
+// Solver model configuration (the architecture part of the model card) and
+// model files: <dir>/model.npz (one float32 array per libtorch parameter,
+// named by its parameter path, e.g. "position.blocks.0.qkv.weight") and
+// <dir>/model.json (the model card). See docs/FORMATS.md "Solver model files".
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "openmocap/core/json.hpp"
+#include "openmocap/core/npz.hpp"
+#include "openmocap/core/types.hpp"
+
+namespace omc {
+
+class MarkerLayout;
+
+/// Architecture of the two networks plus what the solver needs around them
+/// (marker and joint names, parents, reference markers for alignment).
+/// Defaults are the paper-sized model; tests use tiny widths.
+struct SolverConfig {
+  int width = 128;       ///< token width W (divisible by heads)
+  int depth = 4;         ///< pre-norm attention blocks of the position net
+  int heads = 4;         ///< attention heads (both nets)
+  int mlp_ratio = 2;     ///< block MLP hidden width = mlp_ratio * width
+  int rot_depth = 3;     ///< pre-norm attention blocks of the rotation net
+  /// Rotation net: the aligned predicted joints are embedded into the joint
+  /// tokens (on); off: the joint tokens are learned queries only.
+  bool use_joint_tokens = true;
+  /// Position net: a visible marker's output is its input plus the head's
+  /// offset (on); an occluded marker's output is the head alone.
+  bool marker_residual = true;
+
+  std::string layout;                     ///< marker layout name ("cmu41")
+  std::vector<std::string> marker_names;  ///< K
+  std::vector<std::string> joint_names;   ///< J
+  std::vector<int> parents;               ///< J, -1 for the root
+  std::vector<int> reference_indices;     ///< markers used for alignment (>= 3)
+  /// K mean T-pose markers of the training bodies, centred (per-axis median
+  /// of the K markers at the origin). The alignment target is
+  /// rest_markers[reference_indices].
+  std::vector<Vec3> rest_markers;
+
+  int num_markers() const { return static_cast<int>(marker_names.size()); }
+  int num_joints() const { return static_cast<int>(joint_names.size()); }
+  std::vector<Vec3> reference_markers() const;
+  /// Throws omc::Error when sizes disagree or an index is out of range.
+  void validate() const;
+
+  /// Fills layout name, marker names and reference indices from `layout`,
+  /// and stores `rest_markers` (K, any frame) centred on their per-axis median.
+  void set_layout(const MarkerLayout& layout, const std::vector<Vec3>& rest_markers);
+
+  Json to_json() const;
+  /// `file` names the card in errors.
+  static SolverConfig from_json(const Json& j, const std::string& file = "model.json");
+};
+
+/// The model card: the architecture plus how the weights were made.
+struct ModelCard {
+  SolverConfig config;
+  Json data = Json::object();     ///< data sets / shards / sample counts
+  std::string command;            ///< command line that trained the model
+  double training_time_s = 0.0;
+  Json metrics = Json::object();  ///< e.g. {"val": {"jpe_cm": .., "joe_deg": ..}}
+  Json extra = Json::object();    ///< anything else (optimizer, steps, seed)
+
+  Json to_json() const;
+  static ModelCard from_json(const Json& j, const std::string& file = "model.json");
+};
+
+/// Paths of the two files in a model directory.
+std::filesystem::path model_weights_path(const std::filesystem::path& dir);  ///< dir/model.npz
+std::filesystem::path model_card_path(const std::filesystem::path& dir);     ///< dir/model.json
+
+/// Writes dir/model.npz (weights plus "rest_markers" and "reference_indices")
+/// and dir/model.json; creates dir.
+void write_model_files(const std::filesystem::path& dir, const ModelCard& card,
+                       const NpzArchive& weights);
+/// Reads both files; throws omc::Error naming the file when one is missing or bad.
+struct ModelFiles {
+  ModelCard card;
+  NpzArchive weights;
+};
+ModelFiles read_model_files(const std::filesystem::path& dir);
+
+}  // namespace omc

@@ -1,0 +1,131 @@
+#pragma once
+// The run-time solver: PositionNet -> Kabsch alignment -> RotationNet, in
+// Eigen (float, no libtorch), with the weights that train/ exports. This is
+// what `solve` and `serve` use. The model is immutable and shared between
+// threads; each thread owns a Workspace, reused across calls so the per-frame
+// path does not allocate once the buffers have grown to the batch size.
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <vector>
+
+#include "openmocap/core/rigid.hpp"
+#include "openmocap/core/types.hpp"
+#include "openmocap/solver/model_config.hpp"
+
+namespace omc {
+
+namespace solver_detail {
+using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowVecF = Eigen::Matrix<float, 1, Eigen::Dynamic>;
+struct Linear {
+  RowMatF W;  ///< [out, in] as torch stores it
+  RowVecF b;  ///< [out]
+};
+struct LayerNorm {
+  RowVecF g, b;
+};
+struct Block {
+  LayerNorm norm1;
+  Linear qkv, proj;
+  LayerNorm norm2;
+  Linear fc1, fc2;
+};
+struct PositionWeights {
+  Linear embed_in, embed_out;
+  RowMatF marker_id;   ///< [K, W]
+  RowVecF occluded_token;  ///< [W]
+  RowMatF joint_query;  ///< [J, W]
+  std::vector<Block> blocks;
+  LayerNorm norm;
+  Linear marker_head, joint_head;
+};
+struct RotationWeights {
+  Linear marker_embed_in, marker_embed_out;
+  RowMatF marker_id;  ///< [K, W]
+  Linear joint_embed_in, joint_embed_out;  ///< only with use_joint_tokens
+  RowMatF joint_query;  ///< [J, W]
+  std::vector<Block> blocks;
+  LayerNorm norm;
+  Linear head;  ///< [6, W]
+};
+}  // namespace solver_detail
+
+/// Options of SolverModel::solve.
+struct SolveOptions {
+  /// Frames with fewer usable (visible and finite) markers are not solved
+  /// and come back with valid = false.
+  int min_visible = 1;
+};
+
+class SolverModel {
+ public:
+  /// Reads dir/model.npz and dir/model.json (write_model_files).
+  static SolverModel load(const std::filesystem::path& dir);
+  /// From a card and weights already in memory; throws omc::Error naming a
+  /// missing or misshapen parameter.
+  static SolverModel from_weights(const ModelCard& card, const NpzArchive& weights);
+
+  const SolverConfig& config() const { return card_.config; }
+  const ModelCard& card() const { return card_; }
+  int num_markers() const { return card_.config.num_markers(); }
+  int num_joints() const { return card_.config.num_joints(); }
+
+  /// Per-thread buffers.
+  struct Workspace {
+    solver_detail::RowMatF X, H, QKV, A, M, S, E, P;
+    Eigen::VectorXf rowtmp;
+    std::vector<double> scratch;
+    std::vector<Vec3> pred_world, centres;
+    std::vector<RigidTransform> align;
+    std::vector<float> centred, pos_markers, pos_joints, al_markers, al_joints, six;
+    std::vector<std::uint8_t> vis;
+    std::vector<int> frame_index;
+  };
+
+  struct Output {
+    std::vector<Vec3> joints;           ///< J world joint positions
+    std::vector<Quat> joint_rotations;  ///< J world rotations (joint frame to world)
+    std::vector<Vec3> markers;          ///< K world markers: filled and corrected
+    RigidTransform alignment;           ///< world -> aligned (T-pose reference) frame
+    Vec3 centre = Vec3::Zero();         ///< robust centre of the visible input
+    int num_visible = 0;                ///< usable input markers
+    /// False when the frame had too few usable markers: then joints and
+    /// markers are 0, rotations identity, and nothing was run.
+    bool valid = false;
+  };
+
+  /// One frame: K markers (world, metres) and K visibility flags (0/1). A
+  /// marker that is non-finite is treated as missing.
+  void solve(const Vec3f* markers, const std::uint8_t* visible, Output& out, Workspace& ws,
+             const SolveOptions& options = {}) const;
+  /// `frames` frames, markers[f * K + k]; out is resized to `frames`. The
+  /// networks run on the whole batch at once (larger matrix products).
+  void solve_batch(const Vec3f* markers, const std::uint8_t* visible, int frames,
+                   std::vector<Output>& out, Workspace& ws, const SolveOptions& options = {}) const;
+
+  /// Local rotations from an Output's world rotations, given the parents.
+  void local_rotations(const Output& out, std::vector<Quat>& local) const;
+
+  // Network-level entry points (tests compare them with libtorch).
+  /// centred: n*K*3 floats; visible: n*K (1 = use the position, 0 = the
+  /// occluded token); outputs n*K*3 markers and n*J*3 joints, centred frame.
+  void position_forward(const float* centred, const std::uint8_t* visible, int n,
+                        float* markers_out, float* joints_out, Workspace& ws) const;
+  /// aligned markers n*K*3, aligned joints n*J*3 -> n*J*6 raw 6D outputs.
+  void rotation_forward(const float* aligned_markers, const float* aligned_joints, int n,
+                        float* six_out, Workspace& ws) const;
+
+ private:
+  void solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
+                  Workspace& ws, const SolveOptions& options) const;
+  void encode(int n, int T, const std::vector<solver_detail::Block>& blocks,
+              const solver_detail::LayerNorm& norm, Workspace& ws) const;
+
+  ModelCard card_;
+  std::vector<Vec3> reference_;
+  solver_detail::PositionWeights pos_;
+  solver_detail::RotationWeights rot_;
+};
+
+}  // namespace omc

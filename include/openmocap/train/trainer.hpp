@@ -1,0 +1,86 @@
+#pragma once
+// `openmocap train`: the solver networks (PositionNet -> Kabsch alignment ->
+// RotationNet) learn from dataset shards (openmocap synth). No torch in this
+// header; the implementation is src/train/trainer.cpp.
+//
+// Stages: "position" (L_P = L_Mocc + L_Mshift + 2 L_J + w_vis L_Mvis, cm),
+// "rotation" (the position net frozen; per-joint Frobenius error of the
+// Gram-Schmidt 6D output against the aligned true rotation), "both" (one
+// pass: L_P + w_rot L_R, the rotation net fed the detached, aligned position
+// outputs — every sample trains both nets).
+//
+// Optimiser: AdamW, linear warm-up, cosine decay to min_lr_ratio * lr. The
+// schedule's progress is step / total steps when `epochs` is given, else
+// elapsed training time / time budget. An epoch is `epoch_steps` steps; after
+// each one the trainer validates (Eigen SolverModel on a fixed subset of
+// the val split: JPE, JOE, marker errors), appends a row to <out>/log.csv,
+// writes <out>/checkpoint.pt + <out>/state.json atomically, and exports
+// <out>/model (model.npz + model.json, the card with the best-so-far
+// validation JPE as well as the last).
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "openmocap/core/json.hpp"
+
+namespace omc {
+
+struct TrainOptions {
+  std::vector<std::filesystem::path> data;  ///< dataset folders (manifest.json each)
+  std::filesystem::path out;                ///< checkpoint, state, log.csv, model/
+  std::string stage = "both";               ///< position | rotation | both
+  bool resume = false;                      ///< continue from <out>/checkpoint.pt
+  /// Start from these weights (a model folder; e.g. the rotation stage from
+  /// a position-stage model, or fine-tuning models/default).
+  std::filesystem::path init;
+
+  // Architecture (SolverConfig).
+  int width = 96, depth = 4, heads = 4, rot_depth = 3, mlp_ratio = 2;
+  bool use_joint_tokens = true;
+
+  // Optimisation.
+  int batch = 256;
+  int epoch_steps = 200;       ///< steps per epoch
+  int epochs = 0;              ///< 0: until the time budget (then it must be given)
+  double lr = 1e-3;
+  double weight_decay = 0.01;
+  int warmup_steps = 300;
+  double min_lr_ratio = 0.02;
+  double grad_clip = 1.0;      ///< max global grad norm (0: off)
+  double time_budget_min = 0;  ///< stop gracefully and save (0: none)
+  double w_vis = 0.25;         ///< weight of the clean visible marker term
+  double w_rot = 1.0;          ///< weight of the rotation loss in stage both
+  std::uint64_t seed = 0;
+  int threads = 0;             ///< torch intra-op threads (0: keep torch's default)
+
+  // Data.
+  double occlusion_alpha = 9;  ///< OcclusionSampler w = 1 + alpha * o
+  bool augment = true;         ///< random rotation about Z + translation
+  double translate_m = 1.0;    ///< +- range of the random horizontal translation
+  bool mirror = true;          ///< mirrored samples (left/right swapped), p = 0.5
+  int val_frames = 1500;       ///< fixed val subset per epoch (0: the whole split)
+  std::int64_t max_train_frames = 0;  ///< cap on loaded train frames (0: all)
+  bool progress = true;
+  std::string command;         ///< for the model card
+};
+
+struct TrainSummary {
+  std::int64_t steps = 0, samples = 0;
+  double seconds = 0;          ///< training time, all sessions
+  double frames_per_second = 0;  ///< this session
+  Json val = Json::object();   ///< last validation metrics
+  Json best_val = Json::object();
+  std::filesystem::path model_dir;
+  bool stopped_by_budget = false;
+  std::string text() const;
+};
+
+/// Throws omc::Error for bad options or data (no train shard, layouts that
+/// disagree between shards, a checkpoint of another architecture ...).
+TrainSummary run_training(const TrainOptions& options);
+
+/// True when this build has libtorch (train is available).
+bool training_available();
+
+}  // namespace omc

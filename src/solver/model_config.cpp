@@ -1,0 +1,172 @@
+#include "openmocap/solver/model_config.hpp"
+
+#include <algorithm>
+
+#include "openmocap/core/error.hpp"
+#include "openmocap/markers/marker_layout.hpp"
+#include "openmocap/solver/alignment.hpp"
+
+namespace omc {
+
+std::vector<Vec3> SolverConfig::reference_markers() const {
+  std::vector<Vec3> r;
+  r.reserve(reference_indices.size());
+  for (int i : reference_indices) r.push_back(rest_markers.at(static_cast<size_t>(i)));
+  return r;
+}
+
+void SolverConfig::validate() const {
+  auto fail = [](const std::string& m) { throw Error("solver config: " + m); };
+  if (width <= 0 || heads <= 0 || width % heads != 0)
+    fail("width " + std::to_string(width) + " is not a positive multiple of heads " +
+         std::to_string(heads));
+  if (depth < 0 || rot_depth < 0 || mlp_ratio <= 0) fail("depth, rot_depth >= 0 and mlp_ratio > 0");
+  const int K = num_markers(), J = num_joints();
+  if (K <= 0 || J <= 0) fail("no marker or joint names");
+  if (static_cast<int>(parents.size()) != J) fail("parents has " + std::to_string(parents.size()) +
+                                                  " entries, joints " + std::to_string(J));
+  for (int j = 0; j < J; ++j)
+    if (parents[j] >= j || parents[j] < -1) fail("parent of joint " + std::to_string(j) + " is not an earlier joint");
+  if (static_cast<int>(rest_markers.size()) != K)
+    fail("rest_markers has " + std::to_string(rest_markers.size()) + " points, markers " +
+         std::to_string(K));
+  if (reference_indices.size() < 3) fail("fewer than 3 reference markers");
+  for (int i : reference_indices)
+    if (i < 0 || i >= K) fail("reference index " + std::to_string(i) + " out of range");
+}
+
+void SolverConfig::set_layout(const MarkerLayout& l, const std::vector<Vec3>& rest) {
+  layout = l.name();
+  marker_names = l.names();
+  reference_indices = l.reference_indices();
+  if (static_cast<int>(rest.size()) != l.size())
+    throw Error("solver config: " + std::to_string(rest.size()) + " rest markers for layout " +
+                l.name() + " with " + std::to_string(l.size()));
+  Vec3 c = median_centre(rest);
+  rest_markers.resize(rest.size());
+  for (size_t i = 0; i < rest.size(); ++i) rest_markers[i] = rest[i] - c;
+}
+
+Json SolverConfig::to_json() const {
+  Json j;
+  j["width"] = width;
+  j["depth"] = depth;
+  j["heads"] = heads;
+  j["mlp_ratio"] = mlp_ratio;
+  j["rot_depth"] = rot_depth;
+  j["use_joint_tokens"] = use_joint_tokens;
+  j["marker_residual"] = marker_residual;
+  j["K"] = num_markers();
+  j["J"] = num_joints();
+  j["layout"] = layout;
+  j["marker_names"] = marker_names;
+  j["joint_names"] = joint_names;
+  j["parents"] = parents;
+  j["reference_indices"] = reference_indices;
+  std::vector<std::string> ref_names;
+  for (int i : reference_indices)
+    ref_names.push_back(i >= 0 && i < num_markers() ? marker_names[i] : std::string());
+  j["reference_names"] = ref_names;
+  Json rm = Json::array();
+  for (const auto& p : rest_markers) rm.push_back({p.x(), p.y(), p.z()});
+  j["rest_markers"] = rm;
+  Json ref = Json::array();
+  for (int i : reference_indices)
+    if (i >= 0 && i < static_cast<int>(rest_markers.size())) {
+      const auto& p = rest_markers[i];
+      ref.push_back({p.x(), p.y(), p.z()});
+    }
+  j["reference_markers"] = ref;
+  return j;
+}
+
+SolverConfig SolverConfig::from_json(const Json& j, const std::string& file) {
+  SolverConfig c;
+  const std::string ctx = "architecture";
+  c.width = json_get<int>(j, "width", file, ctx);
+  c.depth = json_get<int>(j, "depth", file, ctx);
+  c.heads = json_get<int>(j, "heads", file, ctx);
+  c.mlp_ratio = json_get<int>(j, "mlp_ratio", file, ctx);
+  c.rot_depth = json_get<int>(j, "rot_depth", file, ctx);
+  c.use_joint_tokens = json_get<bool>(j, "use_joint_tokens", file, ctx);
+  c.marker_residual = j.value("marker_residual", true);
+  c.layout = json_get<std::string>(j, "layout", file, ctx);
+  c.marker_names = json_get<std::vector<std::string>>(j, "marker_names", file, ctx);
+  c.joint_names = json_get<std::vector<std::string>>(j, "joint_names", file, ctx);
+  c.parents = json_get<std::vector<int>>(j, "parents", file, ctx);
+  c.reference_indices = json_get<std::vector<int>>(j, "reference_indices", file, ctx);
+  auto rm = json_get<std::vector<std::vector<double>>>(j, "rest_markers", file, ctx);
+  for (const auto& p : rm) {
+    if (p.size() != 3) throw_json_error(file, "rest_markers entries must have 3 numbers");
+    c.rest_markers.emplace_back(p[0], p[1], p[2]);
+  }
+  if (j.contains("K") && j["K"].get<int>() != c.num_markers())
+    throw_json_error(file, "K disagrees with marker_names");
+  if (j.contains("J") && j["J"].get<int>() != c.num_joints())
+    throw_json_error(file, "J disagrees with joint_names");
+  try {
+    c.validate();
+  } catch (const Error& e) {
+    throw_json_error(file, e.message());
+  }
+  return c;
+}
+
+Json ModelCard::to_json() const {
+  Json j;
+  j["format"] = "openmocap-solver";
+  j["version"] = 1;
+  j["architecture"] = config.to_json();
+  j["data"] = data;
+  j["command"] = command;
+  j["training_time_s"] = training_time_s;
+  j["metrics"] = metrics;
+  j["extra"] = extra;
+  return j;
+}
+
+ModelCard ModelCard::from_json(const Json& j, const std::string& file) {
+  ModelCard c;
+  if (!j.is_object() || !j.contains("architecture"))
+    throw_json_error(file, "missing key 'architecture' (not a solver model card)");
+  c.config = SolverConfig::from_json(j["architecture"], file);
+  c.data = j.value("data", Json::object());
+  c.command = j.value("command", std::string());
+  c.training_time_s = j.value("training_time_s", 0.0);
+  c.metrics = j.value("metrics", Json::object());
+  c.extra = j.value("extra", Json::object());
+  return c;
+}
+
+std::filesystem::path model_weights_path(const std::filesystem::path& dir) { return dir / "model.npz"; }
+std::filesystem::path model_card_path(const std::filesystem::path& dir) { return dir / "model.json"; }
+
+void write_model_files(const std::filesystem::path& dir, const ModelCard& card,
+                       const NpzArchive& weights) {
+  card.config.validate();
+  std::filesystem::create_directories(dir);
+  NpzArchive all = weights;
+  const auto& c = card.config;
+  std::vector<float> rm;
+  for (const auto& p : c.rest_markers)
+    for (int a = 0; a < 3; ++a) rm.push_back(static_cast<float>(p[a]));
+  all["rest_markers"] = NpyArray::from_floats({c.rest_markers.size(), 3}, rm.data());
+  std::vector<std::int32_t> ri(c.reference_indices.begin(), c.reference_indices.end());
+  all["reference_indices"] = NpyArray::from_int32({ri.size()}, ri.data());
+  write_npz(model_weights_path(dir), all, true);
+  save_json(model_card_path(dir), card.to_json());
+}
+
+ModelFiles read_model_files(const std::filesystem::path& dir) {
+  ModelFiles f;
+  auto card = model_card_path(dir), npz = model_weights_path(dir);
+  if (!std::filesystem::exists(card))
+    throw Error::in_file(card.string(), "solver model card not found (expected model.json beside model.npz)");
+  if (!std::filesystem::exists(npz))
+    throw Error::in_file(npz.string(), "solver weights not found");
+  f.card = ModelCard::from_json(load_json(card), card.string());
+  f.weights = read_npz(npz);
+  return f;
+}
+
+}  // namespace omc

@@ -1,0 +1,351 @@
+// Eigen inference of the two solver networks (float, row-major buffers in a
+// per-thread workspace). The maths mirrors src/train/nets.cpp exactly:
+// pre-norm blocks x += proj(attn(LN1 x)); x += fc2(gelu_tanh(fc1(LN2 x))),
+// one qkv Linear split [q | k | v], heads contiguous inside each part.
+#include "openmocap/solver/solver_model.hpp"
+
+#include <cmath>
+
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/rotation.hpp"
+#include "openmocap/solver/alignment.hpp"
+
+namespace omc {
+
+using solver_detail::Block;
+using solver_detail::LayerNorm;
+using solver_detail::Linear;
+using solver_detail::RowMatF;
+using solver_detail::RowVecF;
+
+namespace {
+
+constexpr float kLnEps = 1e-5f;
+
+const NpyArray& find_param(const NpzArchive& w, const std::string& name,
+                           const std::vector<std::size_t>& shape) {
+  auto it = w.find(name);
+  if (it == w.end()) throw Error("solver weights: missing parameter '" + name + "'");
+  if (it->second.shape != shape) {
+    auto str = [](const std::vector<std::size_t>& s) {
+      std::string r = "(";
+      for (size_t i = 0; i < s.size(); ++i) r += (i ? "," : "") + std::to_string(s[i]);
+      return r + ")";
+    };
+    throw Error("solver weights: parameter '" + name + "' has shape " + str(it->second.shape) +
+                ", expected " + str(shape));
+  }
+  return it->second;
+}
+
+RowMatF load_mat(const NpzArchive& w, const std::string& name, int rows, int cols) {
+  auto v = find_param(w, name, {static_cast<size_t>(rows), static_cast<size_t>(cols)}).to_floats();
+  return Eigen::Map<RowMatF>(v.data(), rows, cols);
+}
+RowVecF load_vec(const NpzArchive& w, const std::string& name, int n) {
+  auto v = find_param(w, name, {static_cast<size_t>(n)}).to_floats();
+  return Eigen::Map<RowVecF>(v.data(), n);
+}
+Linear load_linear(const NpzArchive& w, const std::string& p, int in, int out) {
+  return {load_mat(w, p + ".weight", out, in), load_vec(w, p + ".bias", out)};
+}
+LayerNorm load_norm(const NpzArchive& w, const std::string& p, int n) {
+  return {load_vec(w, p + ".weight", n), load_vec(w, p + ".bias", n)};
+}
+std::vector<Block> load_blocks(const NpzArchive& w, const std::string& p, int depth, int W, int Hd) {
+  std::vector<Block> blocks;
+  for (int i = 0; i < depth; ++i) {
+    std::string b = p + ".blocks." + std::to_string(i);
+    blocks.push_back({load_norm(w, b + ".norm1", W), load_linear(w, b + ".qkv", W, 3 * W),
+                      load_linear(w, b + ".proj", W, W), load_norm(w, b + ".norm2", W),
+                      load_linear(w, b + ".fc1", W, Hd), load_linear(w, b + ".fc2", Hd, W)});
+  }
+  return blocks;
+}
+
+template <class In>
+void linear(const In& X, const Linear& L, RowMatF& Y) {
+  Y.resize(X.rows(), L.W.rows());
+  Y.noalias() = X * L.W.transpose();
+  Y.rowwise() += L.b;
+}
+
+void layer_norm(const RowMatF& X, const LayerNorm& p, RowMatF& Y) {
+  Y.resize(X.rows(), X.cols());
+  const float inv_n = 1.0f / static_cast<float>(X.cols());
+  for (Eigen::Index r = 0; r < X.rows(); ++r) {
+    const float mean = X.row(r).sum() * inv_n;
+    auto xc = X.row(r).array() - mean;
+    const float var = xc.square().sum() * inv_n;
+    const float inv = 1.0f / std::sqrt(var + kLnEps);
+    Y.row(r).array() = (xc * inv) * p.g.array() + p.b.array();
+  }
+}
+
+void gelu_tanh(RowMatF& M) {
+  auto a = M.array();
+  a = 0.5f * a * (1.0f + (0.7978845608028654f * (a + 0.044715f * a.cube())).tanh());
+}
+
+}  // namespace
+
+SolverModel SolverModel::load(const std::filesystem::path& dir) {
+  auto files = read_model_files(dir);
+  try {
+    return from_weights(files.card, files.weights);
+  } catch (const Error& e) {
+    throw Error::in_file(model_weights_path(dir).string(), e.message());
+  }
+}
+
+SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w) {
+  card.config.validate();
+  SolverModel m;
+  m.card_ = card;
+  const auto& c = card.config;
+  m.reference_ = c.reference_markers();
+  const int W = c.width, K = c.num_markers(), J = c.num_joints(), Hd = c.mlp_ratio * c.width;
+  auto& p = m.pos_;
+  p.embed_in = load_linear(w, "position.embed_in", 3, W);
+  p.embed_out = load_linear(w, "position.embed_out", W, W);
+  p.marker_id = load_mat(w, "position.marker_id", K, W);
+  p.occluded_token = load_vec(w, "position.occluded_token", W);
+  p.joint_query = load_mat(w, "position.joint_query", J, W);
+  p.blocks = load_blocks(w, "position", c.depth, W, Hd);
+  p.norm = load_norm(w, "position.norm", W);
+  p.marker_head = load_linear(w, "position.marker_head", W, 3);
+  p.joint_head = load_linear(w, "position.joint_head", W, 3);
+  auto& r = m.rot_;
+  r.marker_embed_in = load_linear(w, "rotation.marker_embed_in", 3, W);
+  r.marker_embed_out = load_linear(w, "rotation.marker_embed_out", W, W);
+  r.marker_id = load_mat(w, "rotation.marker_id", K, W);
+  if (c.use_joint_tokens) {
+    r.joint_embed_in = load_linear(w, "rotation.joint_embed_in", 3, W);
+    r.joint_embed_out = load_linear(w, "rotation.joint_embed_out", W, W);
+  }
+  r.joint_query = load_mat(w, "rotation.joint_query", J, W);
+  r.blocks = load_blocks(w, "rotation", c.rot_depth, W, Hd);
+  r.norm = load_norm(w, "rotation.norm", W);
+  r.head = load_linear(w, "rotation.head", W, 6);
+  return m;
+}
+
+// X [n*T, W] in, final-normed tokens in H out.
+void SolverModel::encode(int n, int T, const std::vector<Block>& blocks, const LayerNorm& norm,
+                         Workspace& ws) const {
+  const int W = card_.config.width, heads = card_.config.heads, d = W / heads;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(d));
+  for (const Block& b : blocks) {
+    layer_norm(ws.X, b.norm1, ws.H);
+    linear(ws.H, b.qkv, ws.QKV);
+    ws.A.resize(static_cast<Eigen::Index>(n) * T, W);
+    ws.S.resize(T, T);
+    ws.rowtmp.resize(T);
+    for (int f = 0; f < n; ++f) {
+      const Eigen::Index r0 = static_cast<Eigen::Index>(f) * T;
+      for (int h = 0; h < heads; ++h) {
+        auto Q = ws.QKV.block(r0, h * d, T, d);
+        auto Kb = ws.QKV.block(r0, W + h * d, T, d);
+        auto V = ws.QKV.block(r0, 2 * W + h * d, T, d);
+        ws.S.noalias() = Q * Kb.transpose();
+        ws.rowtmp = ws.S.rowwise().maxCoeff();
+        ws.S = ((ws.S.colwise() - ws.rowtmp) * scale).array().exp().matrix();
+        ws.rowtmp = ws.S.rowwise().sum();
+        ws.S.array().colwise() /= ws.rowtmp.array();
+        ws.A.block(r0, h * d, T, d).noalias() = ws.S * V;
+      }
+    }
+    linear(ws.A, b.proj, ws.H);
+    ws.X += ws.H;
+    layer_norm(ws.X, b.norm2, ws.H);
+    linear(ws.H, b.fc1, ws.M);
+    gelu_tanh(ws.M);
+    linear(ws.M, b.fc2, ws.H);
+    ws.X += ws.H;
+  }
+  layer_norm(ws.X, norm, ws.H);
+}
+
+void SolverModel::position_forward(const float* centred, const std::uint8_t* visible, int n,
+                                   float* markers_out, float* joints_out, Workspace& ws) const {
+  const auto& c = card_.config;
+  const int W = c.width, K = c.num_markers(), J = c.num_joints(), T = K + J;
+  const auto& p = pos_;
+  ws.P = Eigen::Map<const RowMatF>(centred, static_cast<Eigen::Index>(n) * K, 3);
+  linear(ws.P, p.embed_in, ws.M);
+  gelu_tanh(ws.M);
+  linear(ws.M, p.embed_out, ws.E);
+  ws.X.resize(static_cast<Eigen::Index>(n) * T, W);
+  for (int f = 0; f < n; ++f) {
+    const Eigen::Index r0 = static_cast<Eigen::Index>(f) * T;
+    for (int k = 0; k < K; ++k) {
+      if (visible[f * K + k])
+        ws.X.row(r0 + k) = ws.E.row(static_cast<Eigen::Index>(f) * K + k) + p.marker_id.row(k);
+      else
+        ws.X.row(r0 + k) = p.occluded_token + p.marker_id.row(k);
+    }
+    ws.X.block(r0 + K, 0, J, W) = p.joint_query;
+  }
+  encode(n, T, p.blocks, p.norm, ws);
+  for (int f = 0; f < n; ++f) {
+    const Eigen::Index r0 = static_cast<Eigen::Index>(f) * T;
+    Eigen::Map<RowMatF> mo(markers_out + static_cast<size_t>(f) * K * 3, K, 3);
+    mo.noalias() = ws.H.block(r0, 0, K, W) * p.marker_head.W.transpose();
+    mo.rowwise() += p.marker_head.b;
+    if (c.marker_residual)
+      for (int k = 0; k < K; ++k)
+        if (visible[f * K + k])
+          mo.row(k) += Eigen::Map<const RowVecF>(centred + (static_cast<size_t>(f) * K + k) * 3, 3);
+    Eigen::Map<RowMatF> jo(joints_out + static_cast<size_t>(f) * J * 3, J, 3);
+    jo.noalias() = ws.H.block(r0 + K, 0, J, W) * p.joint_head.W.transpose();
+    jo.rowwise() += p.joint_head.b;
+  }
+}
+
+void SolverModel::rotation_forward(const float* aligned_markers, const float* aligned_joints, int n,
+                                   float* six_out, Workspace& ws) const {
+  const auto& c = card_.config;
+  const int W = c.width, K = c.num_markers(), J = c.num_joints(), T = K + J;
+  const auto& r = rot_;
+  ws.X.resize(static_cast<Eigen::Index>(n) * T, W);
+  ws.P = Eigen::Map<const RowMatF>(aligned_markers, static_cast<Eigen::Index>(n) * K, 3);
+  linear(ws.P, r.marker_embed_in, ws.M);
+  gelu_tanh(ws.M);
+  linear(ws.M, r.marker_embed_out, ws.E);
+  for (int f = 0; f < n; ++f)
+    ws.X.block(static_cast<Eigen::Index>(f) * T, 0, K, W) =
+        ws.E.block(static_cast<Eigen::Index>(f) * K, 0, K, W) + r.marker_id;
+  if (c.use_joint_tokens) {
+    ws.P = Eigen::Map<const RowMatF>(aligned_joints, static_cast<Eigen::Index>(n) * J, 3);
+    linear(ws.P, r.joint_embed_in, ws.M);
+    gelu_tanh(ws.M);
+    linear(ws.M, r.joint_embed_out, ws.E);
+    for (int f = 0; f < n; ++f)
+      ws.X.block(static_cast<Eigen::Index>(f) * T + K, 0, J, W) =
+          ws.E.block(static_cast<Eigen::Index>(f) * J, 0, J, W) + r.joint_query;
+  } else {
+    for (int f = 0; f < n; ++f) ws.X.block(static_cast<Eigen::Index>(f) * T + K, 0, J, W) = r.joint_query;
+  }
+  encode(n, T, r.blocks, r.norm, ws);
+  for (int f = 0; f < n; ++f) {
+    Eigen::Map<RowMatF> so(six_out + static_cast<size_t>(f) * J * 6, J, 6);
+    so.noalias() = ws.H.block(static_cast<Eigen::Index>(f) * T + K, 0, J, W) * r.head.W.transpose();
+    so.rowwise() += r.head.b;
+  }
+}
+
+void SolverModel::solve(const Vec3f* markers, const std::uint8_t* visible, Output& out,
+                        Workspace& ws, const SolveOptions& options) const {
+  solve_impl(markers, visible, 1, &out, ws, options);
+}
+
+void SolverModel::solve_batch(const Vec3f* markers, const std::uint8_t* visible, int frames,
+                              std::vector<Output>& out, Workspace& ws,
+                              const SolveOptions& options) const {
+  out.resize(static_cast<size_t>(frames));
+  solve_impl(markers, visible, frames, out.data(), ws, options);
+}
+
+void SolverModel::solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames,
+                             Output* out, Workspace& ws, const SolveOptions& options) const {
+  const auto& c = card_.config;
+  const int K = c.num_markers(), J = c.num_joints();
+  const size_t nK = static_cast<size_t>(frames) * K, nJ = static_cast<size_t>(frames) * J;
+  ws.scratch.resize(static_cast<size_t>(K));
+  ws.vis.resize(nK);
+  ws.centred.resize(nK * 3);
+  ws.centres.resize(static_cast<size_t>(frames));
+  ws.frame_index.resize(static_cast<size_t>(frames));
+  // 1. Usable markers, robust centre, compaction of the solvable frames.
+  int n = 0;
+  for (int f = 0; f < frames; ++f) {
+    Output& o = out[f];
+    o.joints.resize(static_cast<size_t>(J));
+    o.joint_rotations.resize(static_cast<size_t>(J));
+    o.markers.resize(static_cast<size_t>(K));
+    const Vec3f* m = markers + static_cast<size_t>(f) * K;
+    const std::uint8_t* v = visible + static_cast<size_t>(f) * K;
+    Vec3 centre;
+    o.num_visible = robust_centre(m, v, K, centre, ws.scratch.data());
+    o.centre = centre;
+    o.valid = o.num_visible >= std::max(1, options.min_visible);
+    if (!o.valid) {
+      for (auto& p : o.joints) p.setZero();
+      for (auto& p : o.markers) p.setZero();
+      for (auto& q : o.joint_rotations) q.setIdentity();
+      o.alignment = RigidTransform{};
+      continue;
+    }
+    ws.frame_index[n] = f;
+    ws.centres[n] = centre;
+    for (int k = 0; k < K; ++k) {
+      const bool use = marker_usable(m[k], v[k]);
+      ws.vis[static_cast<size_t>(n) * K + k] = use ? 1 : 0;
+      float* dst = &ws.centred[(static_cast<size_t>(n) * K + k) * 3];
+      for (int a = 0; a < 3; ++a) dst[a] = use ? static_cast<float>(m[k][a] - centre[a]) : 0.0f;
+    }
+    ++n;
+  }
+  if (n == 0) return;
+  (void)nJ;
+  // 2. Position net.
+  ws.pos_markers.resize(static_cast<size_t>(n) * K * 3);
+  ws.pos_joints.resize(static_cast<size_t>(n) * J * 3);
+  position_forward(ws.centred.data(), ws.vis.data(), n, ws.pos_markers.data(), ws.pos_joints.data(), ws);
+  // 3. Alignment of the predicted reference markers onto the T-pose ones.
+  ws.pred_world.resize(static_cast<size_t>(K));
+  ws.align.resize(static_cast<size_t>(n));
+  ws.al_markers.resize(static_cast<size_t>(n) * K * 3);
+  ws.al_joints.resize(static_cast<size_t>(n) * J * 3);
+  for (int i = 0; i < n; ++i) {
+    Output& o = out[ws.frame_index[i]];
+    const Vec3& centre = ws.centres[i];
+    for (int k = 0; k < K; ++k) {
+      const float* s = &ws.pos_markers[(static_cast<size_t>(i) * K + k) * 3];
+      ws.pred_world[k] = Vec3(s[0], s[1], s[2]) + centre;
+      o.markers[k] = ws.pred_world[k];
+    }
+    for (int j = 0; j < J; ++j) {
+      const float* s = &ws.pos_joints[(static_cast<size_t>(i) * J + j) * 3];
+      o.joints[j] = Vec3(s[0], s[1], s[2]) + centre;
+    }
+    const RigidTransform T = align_to_reference(ws.pred_world, c.reference_indices, reference_);
+    ws.align[i] = T;
+    o.alignment = T;
+    for (int k = 0; k < K; ++k) {
+      Vec3 a = T * o.markers[k];
+      float* d = &ws.al_markers[(static_cast<size_t>(i) * K + k) * 3];
+      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
+    }
+    for (int j = 0; j < J; ++j) {
+      Vec3 a = T * o.joints[j];
+      float* d = &ws.al_joints[(static_cast<size_t>(i) * J + j) * 3];
+      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
+    }
+  }
+  // 4. Rotation net; world rotations undo the alignment.
+  ws.six.resize(static_cast<size_t>(n) * J * 6);
+  rotation_forward(ws.al_markers.data(), ws.al_joints.data(), n, ws.six.data(), ws);
+  for (int i = 0; i < n; ++i) {
+    Output& o = out[ws.frame_index[i]];
+    const Mat3 Rt = ws.align[i].R.transpose();
+    for (int j = 0; j < J; ++j) {
+      const float* s = &ws.six[(static_cast<size_t>(i) * J + j) * 6];
+      Rot6 six;
+      for (int x = 0; x < 6; ++x) six[x] = s[x];
+      o.joint_rotations[j] = Quat(Rt * rotation_from_6d(six)).normalized();
+    }
+  }
+}
+
+void SolverModel::local_rotations(const Output& out, std::vector<Quat>& local) const {
+  const auto& parents = card_.config.parents;
+  local.resize(parents.size());
+  for (size_t j = 0; j < parents.size(); ++j) {
+    const int p = parents[j];
+    local[j] = p < 0 ? out.joint_rotations[j]
+                     : (out.joint_rotations[p].conjugate() * out.joint_rotations[j]).normalized();
+  }
+}
+
+}  // namespace omc
