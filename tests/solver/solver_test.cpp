@@ -1,0 +1,325 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/rotation.hpp"
+#include "openmocap/markers/marker_layout.hpp"
+#include "openmocap/solver/alignment.hpp"
+#include "openmocap/solver/metrics.hpp"
+#include "openmocap/solver/model_config.hpp"
+#include "openmocap/solver/solver_model.hpp"
+#include "test_data.hpp"
+
+namespace omc {
+namespace {
+
+// ---- metrics on hand-made cases ----
+
+TEST(Metrics, JpeIsMeanDistanceInCm) {
+  std::vector<Vec3> gt = {Vec3(0, 0, 0), Vec3(1, 0, 0)};
+  std::vector<Vec3> pred = {Vec3(0.03, 0.04, 0), Vec3(1, 0, 0.01)};  // 5 cm and 1 cm
+  EXPECT_NEAR(joint_position_error_cm(pred, gt), 3.0, 1e-9);
+}
+
+TEST(Metrics, JoeSkipsLeafJointsAndUsesGeodesicAngle) {
+  // chain 0 -> 1 -> 2: joint 2 is a leaf.
+  std::vector<int> parents = {-1, 0, 1};
+  std::vector<Mat3> gt(3, Mat3::Identity());
+  std::vector<Mat3> pred = {axis_rotation(2, deg2rad(10)), axis_rotation(0, deg2rad(30)),
+                            axis_rotation(1, deg2rad(90))};
+  EXPECT_NEAR(joint_orientation_error_deg(pred, gt, parents), 20.0, 1e-9);
+  EXPECT_NEAR(rotation_error_deg(axis_rotation(1, deg2rad(180)), Mat3::Identity()), 180.0, 1e-6);
+  auto nl = non_leaf_joints(parents);
+  EXPECT_TRUE(nl[0]);
+  EXPECT_TRUE(nl[1]);
+  EXPECT_FALSE(nl[2]);
+}
+
+TEST(Metrics, AccumulatorSplitsMarkersByVisibility) {
+  std::vector<int> parents = {-1, 0};
+  MetricsAccumulator acc(parents);
+  std::vector<Vec3> jg = {Vec3(0, 0, 0), Vec3(0, 0, 1)}, jp = {Vec3(0, 0, 0.02), Vec3(0, 0, 1)};
+  std::vector<Mat3> rg(2, Mat3::Identity()), rp = {axis_rotation(0, deg2rad(4)), Mat3::Identity()};
+  std::vector<Vec3> mg = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  std::vector<Vec3> mp = {Vec3(0.1, 0, 0), Vec3(0.02, 0, 0), Vec3(0.04, 0, 0)};
+  std::vector<std::uint8_t> vis = {0, 1, 1};
+  acc.add_frame(jp.data(), jg.data(), rp.data(), rg.data(), mp.data(), mg.data(), vis.data(), 3);
+  acc.add_frame(jg.data(), jg.data(), rg.data(), rg.data(), mg.data(), mg.data(), vis.data(), 3);
+  auto r = acc.result();
+  EXPECT_EQ(r.frames, 2);
+  EXPECT_NEAR(r.jpe_cm, 2.0 / 4, 1e-9);       // 2 cm once over 4 joint-frames
+  EXPECT_NEAR(r.joe_deg, 4.0 / 2, 1e-9);      // only joint 0 is non-leaf
+  EXPECT_NEAR(r.marker_occluded_cm, 10.0 / 2, 1e-9);
+  EXPECT_NEAR(r.marker_visible_cm, 6.0 / 4, 1e-9);
+  EXPECT_TRUE(r.to_json()["jpe_cm"].is_number());
+  MetricsAccumulator empty(parents);
+  EXPECT_TRUE(std::isnan(empty.result().jpe_cm));
+  EXPECT_TRUE(empty.result().to_json()["jpe_cm"].is_null());
+}
+
+// ---- centring and alignment ----
+
+TEST(Alignment, RobustCentreIsPerAxisMedianOfUsableMarkers) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Vec3f> m = {Vec3f(0, 0, 0), Vec3f(1, 10, 5), Vec3f(2, 20, 1), Vec3f(100, 100, 100),
+                          Vec3f(nan, 0, 0), Vec3f(3, 30, 2)};
+  std::vector<std::uint8_t> v = {1, 1, 1, 0, 1, 1};
+  Vec3 c;
+  EXPECT_EQ(robust_centre(m.data(), v.data(), 6, c), 4);
+  EXPECT_NEAR(c.x(), 1.5, 1e-9);  // median of 0 1 2 3
+  EXPECT_NEAR(c.y(), 15, 1e-9);
+  EXPECT_NEAR(c.z(), 1.5, 1e-9);  // median of 0 5 1 2
+  std::vector<std::uint8_t> none(6, 0);
+  EXPECT_EQ(robust_centre(m.data(), none.data(), 6, c), 0);
+  EXPECT_TRUE(c.isZero());
+}
+
+TEST(Alignment, RecoversRigidTransformFromReferenceMarkers) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 0.3);
+  std::vector<Vec3> target(6), world(10);
+  std::vector<int> ref = {2, 3, 5, 7, 8, 9};
+  RigidTransform T{axis_angle_to_matrix(Vec3(0.2, -0.4, 1.3)), Vec3(1, 2, 0.5)};
+  for (auto& p : world) p = Vec3(n(rng), n(rng), n(rng));
+  for (size_t i = 0; i < ref.size(); ++i) target[i] = T * world[ref[i]];
+  auto A = align_to_reference(world, ref, target);
+  EXPECT_TRUE(A.R.isApprox(T.R, 1e-9));
+  EXPECT_TRUE(A.t.isApprox(T.t, 1e-9));
+}
+
+// ---- config, card and model files ----
+
+SolverConfig tiny_config(int K = 10, int J = 6) {
+  SolverConfig c;
+  c.width = 16;
+  c.depth = 2;
+  c.heads = 2;
+  c.mlp_ratio = 2;
+  c.rot_depth = 1;
+  c.layout = "test";
+  for (int k = 0; k < K; ++k) c.marker_names.push_back("M" + std::to_string(k));
+  for (int j = 0; j < J; ++j) {
+    c.joint_names.push_back("J" + std::to_string(j));
+    c.parents.push_back(j - 1);
+  }
+  c.reference_indices = {0, 1, 2, 3};
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 0.3);
+  for (int k = 0; k < K; ++k) c.rest_markers.emplace_back(n(rng), n(rng), n(rng));
+  return c;
+}
+
+// Random weights with the parameter names of src/train/nets.cpp.
+NpzArchive random_weights(const SolverConfig& c, unsigned seed = 1) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0, 0.3f);
+  NpzArchive w;
+  auto add = [&](const std::string& name, std::vector<size_t> shape) {
+    size_t sz = 1;
+    for (auto s : shape) sz *= s;
+    std::vector<float> v(sz);
+    for (auto& x : v) x = n(rng);
+    w[name] = NpyArray::from_floats(shape, v.data());
+  };
+  const size_t W = c.width, K = c.num_markers(), J = c.num_joints(), H = c.mlp_ratio * c.width;
+  auto lin = [&](const std::string& p, size_t in, size_t out) {
+    add(p + ".weight", {out, in});
+    add(p + ".bias", {out});
+  };
+  auto blocks = [&](const std::string& p, int depth) {
+    for (int i = 0; i < depth; ++i) {
+      auto b = p + ".blocks." + std::to_string(i);
+      lin(b + ".norm1", 0, W);
+      w.erase(b + ".norm1.weight");
+      add(b + ".norm1.weight", {W});
+      lin(b + ".qkv", W, 3 * W);
+      lin(b + ".proj", W, W);
+      add(b + ".norm2.weight", {W});
+      add(b + ".norm2.bias", {W});
+      lin(b + ".fc1", W, H);
+      lin(b + ".fc2", H, W);
+    }
+    add(p + ".norm.weight", {W});
+    add(p + ".norm.bias", {W});
+  };
+  lin("position.embed_in", 3, W);
+  lin("position.embed_out", W, W);
+  add("position.marker_id", {K, W});
+  add("position.occluded_token", {W});
+  add("position.joint_query", {J, W});
+  blocks("position", c.depth);
+  lin("position.marker_head", W, 3);
+  lin("position.joint_head", W, 3);
+  lin("rotation.marker_embed_in", 3, W);
+  lin("rotation.marker_embed_out", W, W);
+  add("rotation.marker_id", {K, W});
+  if (c.use_joint_tokens) {
+    lin("rotation.joint_embed_in", 3, W);
+    lin("rotation.joint_embed_out", W, W);
+  }
+  add("rotation.joint_query", {J, W});
+  blocks("rotation", c.rot_depth);
+  lin("rotation.head", W, 6);
+  return w;
+}
+
+TEST(ModelFiles, CardRoundTripsAndModelLoads) {
+  ModelCard card;
+  card.config = tiny_config();
+  card.command = "openmocap train --test";
+  card.training_time_s = 12.5;
+  card.metrics = Json{{"val", {{"jpe_cm", 1.0}}}};
+  auto dir = test::temp_dir("solver_model");
+  write_model_files(dir, card, random_weights(card.config));
+  auto files = read_model_files(dir);
+  EXPECT_EQ(files.card.config.marker_names, card.config.marker_names);
+  EXPECT_EQ(files.card.config.parents, card.config.parents);
+  EXPECT_EQ(files.card.command, card.command);
+  ASSERT_EQ(files.card.config.rest_markers.size(), card.config.rest_markers.size());
+  for (size_t i = 0; i < card.config.rest_markers.size(); ++i)
+    EXPECT_EQ(files.card.config.rest_markers[i], card.config.rest_markers[i]);  // exact JSON round trip
+  EXPECT_TRUE(files.weights.count("rest_markers"));
+  EXPECT_TRUE(files.weights.count("reference_indices"));
+  auto card_json = load_json(model_card_path(dir));
+  EXPECT_EQ(card_json["architecture"]["reference_markers"].size(), 4u);
+  auto model = SolverModel::load(dir);
+  EXPECT_EQ(model.num_markers(), 10);
+  EXPECT_EQ(model.num_joints(), 6);
+}
+
+TEST(ModelFiles, MissingOrMisshapenParameterIsNamed) {
+  ModelCard card;
+  card.config = tiny_config();
+  auto w = random_weights(card.config);
+  w.erase("position.blocks.1.fc2.bias");
+  try {
+    SolverModel::from_weights(card, w);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("position.blocks.1.fc2.bias"), std::string::npos);
+  }
+  w = random_weights(card.config);
+  std::vector<float> v(5, 0.f);
+  w["rotation.head.bias"] = NpyArray::from_floats({5}, v.data());
+  EXPECT_THROW(SolverModel::from_weights(card, w), Error);
+  EXPECT_THROW(read_model_files(test::temp_dir("solver_none")), Error);
+}
+
+TEST(ModelFiles, SetLayoutCentresRestMarkers) {
+  auto layout = MarkerLayout::builtin("cmu41");
+  std::vector<Vec3> rest;
+  for (int k = 0; k < layout.size(); ++k) rest.emplace_back(k * 0.01 + 5, -k * 0.02, 1.0 + 0.001 * k * k);
+  SolverConfig c = tiny_config();
+  c.set_layout(layout, rest);
+  EXPECT_EQ(c.num_markers(), 41);
+  EXPECT_EQ(c.reference_indices.size(), 6u);
+  EXPECT_NEAR(median_centre(c.rest_markers).norm(), 0.0, 1e-12);
+}
+
+// ---- Eigen inference ----
+
+struct Frames {
+  std::vector<Vec3f> markers;
+  std::vector<std::uint8_t> visible;
+};
+Frames random_frames(int n, int K, unsigned seed, double p_occ = 0.3) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0, 0.4f);
+  std::bernoulli_distribution occ(p_occ);
+  Frames f;
+  for (int i = 0; i < n * K; ++i) {
+    f.markers.emplace_back(g(rng) + 2.0f, g(rng) - 1.0f, g(rng) + 1.0f);
+    f.visible.push_back(occ(rng) ? 0 : 1);
+  }
+  return f;
+}
+
+TEST(SolverModel, BatchedEqualsSingleFrameAndWorkspaceIsReused) {
+  ModelCard card;
+  card.config = tiny_config();
+  auto model = SolverModel::from_weights(card, random_weights(card.config));
+  const int K = 10, n = 5;
+  auto fr = random_frames(n, K, 9);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> batch;
+  model.solve_batch(fr.markers.data(), fr.visible.data(), n, batch, ws);
+  SolverModel::Output one;
+  for (int f = 0; f < n; ++f) {
+    model.solve(fr.markers.data() + f * K, fr.visible.data() + f * K, one, ws);
+    ASSERT_TRUE(one.valid);
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_LT((one.joints[j] - batch[f].joints[j]).norm(), 1e-5);
+      EXPECT_LT(one.joint_rotations[j].angularDistance(batch[f].joint_rotations[j]), 1e-4);
+    }
+    for (int k = 0; k < K; ++k) EXPECT_LT((one.markers[k] - batch[f].markers[k]).norm(), 1e-5);
+  }
+  // Same input twice with the same workspace: identical output, no growth.
+  model.solve(fr.markers.data(), fr.visible.data(), one, ws);
+  const float* before = ws.X.data();
+  SolverModel::Output two;
+  model.solve(fr.markers.data(), fr.visible.data(), two, ws);
+  EXPECT_EQ(before, ws.X.data());
+  EXPECT_EQ(one.joints, two.joints);
+}
+
+TEST(SolverModel, AllMissingFrameIsFlaggedAndNanIsMissing) {
+  ModelCard card;
+  card.config = tiny_config();
+  auto model = SolverModel::from_weights(card, random_weights(card.config));
+  const int K = 10;
+  auto fr = random_frames(3, K, 4, 0.0);
+  for (int k = 0; k < K; ++k) fr.visible[K + k] = 0;  // frame 1: nothing visible
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // frame 2: marker 0 NaN (flagged visible) must act as occluded.
+  fr.markers[2 * K] = Vec3f(nan, 0, 0);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> out;
+  model.solve_batch(fr.markers.data(), fr.visible.data(), 3, out, ws);
+  EXPECT_TRUE(out[0].valid);
+  EXPECT_FALSE(out[1].valid);
+  EXPECT_EQ(out[1].num_visible, 0);
+  for (const auto& p : out[1].joints) EXPECT_TRUE(p.isZero());
+  ASSERT_TRUE(out[2].valid);
+  EXPECT_EQ(out[2].num_visible, K - 1);
+  for (const auto& p : out[2].joints) EXPECT_TRUE(p.allFinite());
+  for (const auto& p : out[2].markers) EXPECT_TRUE(p.allFinite());
+  // Same as marking it occluded explicitly.
+  std::vector<std::uint8_t> vis(fr.visible.begin() + 2 * K, fr.visible.begin() + 3 * K);
+  vis[0] = 0;
+  std::vector<Vec3f> m(fr.markers.begin() + 2 * K, fr.markers.begin() + 3 * K);
+  m[0] = Vec3f(123, 456, 789);
+  SolverModel::Output o;
+  model.solve(m.data(), vis.data(), o, ws);
+  for (int j = 0; j < 6; ++j) EXPECT_LT((o.joints[j] - out[2].joints[j]).norm(), 1e-6);
+  // Fewer than min_visible usable markers: flagged.
+  SolveOptions opt;
+  opt.min_visible = 10;
+  model.solve(m.data(), vis.data(), o, ws, opt);
+  EXPECT_FALSE(o.valid);
+}
+
+TEST(SolverModel, RotationsAreProperAndLocalRotationsComposeBack) {
+  ModelCard card;
+  card.config = tiny_config();
+  card.config.use_joint_tokens = false;
+  auto model = SolverModel::from_weights(card, random_weights(card.config));
+  auto fr = random_frames(1, 10, 2);
+  SolverModel::Workspace ws;
+  SolverModel::Output o;
+  model.solve(fr.markers.data(), fr.visible.data(), o, ws);
+  ASSERT_TRUE(o.valid);
+  EXPECT_NEAR(o.alignment.R.determinant(), 1.0, 1e-9);
+  std::vector<Quat> local;
+  model.local_rotations(o, local);
+  Quat w = local[0];
+  for (int j = 1; j < 6; ++j) {
+    w = w * local[j];
+    EXPECT_LT(w.angularDistance(o.joint_rotations[j]), 1e-6);
+  }
+}
+
+}  // namespace
+}  // namespace omc
