@@ -5,6 +5,12 @@
 function(omc_add_module name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   file(GLOB _src CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/${name}/*.cpp")
+  if(NOT _src)
+    # A module that has no sources yet still links (its issue lands later).
+    set(_stub "${CMAKE_BINARY_DIR}/omc_${name}_empty.cpp")
+    file(WRITE "${_stub}" "// module ${name}: no sources yet\n")
+    set(_src "${_stub}")
+  endif()
   add_library(omc_${name} STATIC ${_src})
   target_include_directories(omc_${name} PUBLIC "${PROJECT_SOURCE_DIR}/include")
   target_link_libraries(omc_${name} PUBLIC ${ARG_DEPS})
