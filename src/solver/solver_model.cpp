@@ -4,6 +4,7 @@
 // one qkv Linear split [q | k | v], heads contiguous inside each part.
 #include "openmocap/solver/solver_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "openmocap/core/error.hpp"
@@ -243,7 +244,13 @@ void SolverModel::solve_batch(const Vec3f* markers, const std::uint8_t* visible,
                               std::vector<Output>& out, Workspace& ws,
                               const SolveOptions& options) const {
   out.resize(static_cast<size_t>(frames));
-  solve_impl(markers, visible, frames, out.data(), ws, options);
+  // Chunks keep the activations (chunk * (K + J) tokens) inside the caches;
+  // the products are already compute-bound at this size.
+  constexpr int kChunk = 16;
+  const size_t K = static_cast<size_t>(num_markers());
+  for (int f0 = 0; f0 < frames; f0 += kChunk)
+    solve_impl(markers + f0 * K, visible + f0 * K, std::min(kChunk, frames - f0), out.data() + f0, ws,
+               options);
 }
 
 void SolverModel::solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames,

@@ -123,7 +123,7 @@ TEST(Parity, EigenMatchesLibtorchSingleFrame) {
 }
 
 TEST(Parity, EigenMatchesLibtorchBatchedWithoutJointTokens) {
-  auto r = parity(small_config(41, 31, 64, 2, 1, false), 16, true);
+  auto r = parity(small_config(41, 31, 64, 2, 1, false), 20, true);  // crosses a 16-frame chunk
   std::printf("parity batched (no joint tokens): markers %.2e joints %.2e rotations %.2e\n", r.markers,
               r.joints, r.rotations);
   EXPECT_LT(r.markers, 1e-4);

@@ -100,7 +100,7 @@ class SolverModel {
   void solve(const Vec3f* markers, const std::uint8_t* visible, Output& out, Workspace& ws,
              const SolveOptions& options = {}) const;
   /// `frames` frames, markers[f * K + k]; out is resized to `frames`. The
-  /// networks run on the whole batch at once (larger matrix products).
+  /// networks run on chunks of 16 frames at once (larger matrix products).
   void solve_batch(const Vec3f* markers, const std::uint8_t* visible, int frames,
                    std::vector<Output>& out, Workspace& ws, const SolveOptions& options = {}) const;
 

@@ -1,0 +1,159 @@
+// Solver speed: the Eigen inference path (position net + Kabsch alignment +
+// rotation net) for the default architecture (width 128, depth 4, 4 heads,
+// mlp 2, rot_depth 3; K = 41 markers, J = 31 joints), single frame and
+// batched, and the libtorch forward of the same nets for comparison.
+//   build/bin/bench_solver [--benchmark_filter=Eigen]
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "openmocap/solver/solver_model.hpp"
+#ifdef OPENMOCAP_HAVE_TORCH
+#include "openmocap/train/nets.hpp"
+#endif
+
+namespace {
+
+using namespace omc;
+
+SolverConfig bench_config() {
+  SolverConfig c;  // defaults: 128 x 4, 4 heads, mlp 2, rot_depth 3, joint tokens
+  c.layout = "cmu41";
+  for (int k = 0; k < 41; ++k) c.marker_names.push_back("M" + std::to_string(k));
+  for (int j = 0; j < 31; ++j) {
+    c.joint_names.push_back("J" + std::to_string(j));
+    c.parents.push_back(j - 1);
+  }
+  c.reference_indices = {0, 1, 2, 3, 4, 5};
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n(0, 0.3);
+  for (int k = 0; k < 41; ++k) c.rest_markers.emplace_back(n(rng), n(rng), n(rng));
+  return c;
+}
+
+NpzArchive random_weights(const SolverConfig& c) {
+  std::mt19937 rng(2);
+  std::normal_distribution<float> n(0, 0.1f);
+  NpzArchive w;
+  auto add = [&](const std::string& name, std::vector<size_t> shape) {
+    size_t sz = 1;
+    for (auto s : shape) sz *= s;
+    std::vector<float> v(sz);
+    for (auto& x : v) x = n(rng);
+    w[name] = NpyArray::from_floats(shape, v.data());
+  };
+  const size_t W = c.width, K = c.num_markers(), J = c.num_joints(), H = c.mlp_ratio * c.width;
+  auto lin = [&](const std::string& p, size_t in, size_t out) {
+    add(p + ".weight", {out, in});
+    add(p + ".bias", {out});
+  };
+  auto blocks = [&](const std::string& p, int depth) {
+    for (int i = 0; i < depth; ++i) {
+      auto b = p + ".blocks." + std::to_string(i);
+      add(b + ".norm1.weight", {W});
+      add(b + ".norm1.bias", {W});
+      lin(b + ".qkv", W, 3 * W);
+      lin(b + ".proj", W, W);
+      add(b + ".norm2.weight", {W});
+      add(b + ".norm2.bias", {W});
+      lin(b + ".fc1", W, H);
+      lin(b + ".fc2", H, W);
+    }
+    add(p + ".norm.weight", {W});
+    add(p + ".norm.bias", {W});
+  };
+  lin("position.embed_in", 3, W);
+  lin("position.embed_out", W, W);
+  add("position.marker_id", {K, W});
+  add("position.occluded_token", {W});
+  add("position.joint_query", {J, W});
+  blocks("position", c.depth);
+  lin("position.marker_head", W, 3);
+  lin("position.joint_head", W, 3);
+  lin("rotation.marker_embed_in", 3, W);
+  lin("rotation.marker_embed_out", W, W);
+  add("rotation.marker_id", {K, W});
+  lin("rotation.joint_embed_in", 3, W);
+  lin("rotation.joint_embed_out", W, W);
+  add("rotation.joint_query", {J, W});
+  blocks("rotation", c.rot_depth);
+  lin("rotation.head", W, 6);
+  return w;
+}
+
+struct Input {
+  std::vector<Vec3f> markers;
+  std::vector<std::uint8_t> visible;
+};
+Input make_input(int frames, int K) {
+  std::mt19937 rng(3);
+  std::normal_distribution<float> g(0, 0.4f);
+  std::bernoulli_distribution occ(0.2);
+  Input in;
+  for (int i = 0; i < frames * K; ++i) {
+    in.markers.emplace_back(g(rng) + 1.0f, g(rng), g(rng) + 1.0f);
+    in.visible.push_back(occ(rng) ? 0 : 1);
+  }
+  return in;
+}
+
+const SolverModel& model() {
+  static const SolverModel m = [] {
+    ModelCard card;
+    card.config = bench_config();
+    return SolverModel::from_weights(card, random_weights(card.config));
+  }();
+  return m;
+}
+
+void BM_EigenSolveSingleFrame(benchmark::State& state) {
+  const auto& m = model();
+  auto in = make_input(1, m.num_markers());
+  SolverModel::Workspace ws;
+  SolverModel::Output out;
+  for (auto _ : state) {
+    m.solve(in.markers.data(), in.visible.data(), out, ws);
+    benchmark::DoNotOptimize(out.joints.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_EigenSolveSingleFrame)->Unit(benchmark::kMicrosecond);
+
+void BM_EigenSolveBatch(benchmark::State& state) {
+  const auto& m = model();
+  const int B = static_cast<int>(state.range(0));
+  auto in = make_input(B, m.num_markers());
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> out;
+  for (auto _ : state) {
+    m.solve_batch(in.markers.data(), in.visible.data(), B, out, ws);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * B);
+}
+BENCHMARK(BM_EigenSolveBatch)->Arg(8)->Arg(64)->Arg(256)->Unit(benchmark::kMillisecond);
+
+#ifdef OPENMOCAP_HAVE_TORCH
+// libtorch forward of the same architecture (fresh weights), the whole
+// pipeline (centre, position net, Kabsch, rotation net); range(1) = threads.
+void BM_TorchSolve(benchmark::State& state) {
+  const int B = static_cast<int>(state.range(0));
+  torch::set_num_threads(static_cast<int>(state.range(1)));
+  torch::NoGradGuard ng;
+  auto nets = train::make_nets(bench_config());
+  nets.train(false);
+  auto in = make_input(B, 41);
+  auto markers = torch::from_blob(in.markers.data(), {B, 41, 3}, torch::kFloat).clone();
+  auto visible = torch::from_blob(in.visible.data(), {B, 41}, torch::kUInt8).clone();
+  for (auto _ : state) {
+    auto o = train::solve(nets, markers, visible);
+    benchmark::DoNotOptimize(o.joints.data_ptr());
+  }
+  state.SetItemsProcessed(state.iterations() * B);
+}
+BENCHMARK(BM_TorchSolve)->Args({1, 1})->Args({256, 1})->Args({256, 2})->Unit(benchmark::kMillisecond);
+#endif
+
+}  // namespace
+
+BENCHMARK_MAIN();
