@@ -17,7 +17,7 @@ namespace {
 using train::SolverNets;
 
 struct TorchThreads : ::testing::Environment {
-  void SetUp() override { torch::set_num_threads(2); }
+  void SetUp() override { torch::set_num_threads(1); }  // robust when the cores are shared
 };
 const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new TorchThreads);
 
