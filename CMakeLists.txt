@@ -71,7 +71,7 @@ endif()
 omc_add_module(dataset DEPS omc_core omc_capture)
 # The runtime solver (Eigen inference, model files, metrics) needs no libtorch;
 # training does, and lives in its own module.
-omc_add_module(solver DEPS omc_core omc_skeleton omc_markers)
+omc_add_module(solver DEPS omc_core omc_skeleton omc_markers omc_io)
 find_package(Torch QUIET)
 if(Torch_FOUND)
   message(STATUS "libtorch found: the train module is built")

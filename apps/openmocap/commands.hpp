@@ -14,5 +14,8 @@ Runner register_convert(CLI::App& app);
 Runner register_stats(CLI::App& app);
 Runner register_synth(CLI::App& app);
 Runner register_layouts(CLI::App& app);
+Runner register_train(CLI::App& app);
+Runner register_eval(CLI::App& app);
+Runner register_solve(CLI::App& app);
 
 }  // namespace omc::cli

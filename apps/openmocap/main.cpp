@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
   add(&omc::cli::register_stats);
   add(&omc::cli::register_synth);
   add(&omc::cli::register_layouts);
+  add(&omc::cli::register_train);
+  add(&omc::cli::register_eval);
+  add(&omc::cli::register_solve);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,68 @@
+// openmocap eval: JPE / JOE / marker errors of a solver model over dataset
+// shards (Eigen SolverModel; train/evaluation.hpp).
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "openmocap/core/assets.hpp"
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/json.hpp"
+#if OPENMOCAP_HAVE_TORCH
+#include "openmocap/solver/take_solve.hpp"
+#include "openmocap/train/evaluation.hpp"
+#endif
+
+namespace omc::cli {
+
+Runner register_eval(CLI::App& app) {
+  auto* sub = app.add_subcommand("eval", "Score a solver model on dataset shards (JPE, JOE, marker error, buckets)");
+#if OPENMOCAP_HAVE_TORCH
+  static std::string model, json_out;
+  static std::vector<std::string> data;
+  static EvalOptions o;
+  static bool write_card = false;
+  sub->add_option("--model", model, "Model folder (model.npz + model.json); default models/default");
+  sub->add_option("--data", data, "Dataset folders (manifest.json each)")->required()->expected(1, -1);
+  sub->add_option("--split", o.split, "Split to score")->check(CLI::IsMember({"train", "val", "test", "all"}));
+  sub->add_option("--json", json_out, "Write the result JSON here ('-' for stdout)");
+  sub->add_option("--max-frames", o.max_frames_per_shard, "Evenly spaced frames per shard (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--write-card", write_card, "Store the result (without per_shard) under metrics.<split> in model.json");
+  sub->add_flag("!--no-progress", o.progress, "No progress bar");
+  return [] {
+    const std::filesystem::path dir = model.empty() ? default_model_dir() : std::filesystem::path(model);
+    if (!std::filesystem::exists(model_card_path(dir)))
+      throw Error::in_file(dir.string(), "eval: no solver model here (model.json + model.npz); train one with "
+                                         "`openmocap train` or pass --model");
+    const SolverModel m = SolverModel::load(dir);
+    std::vector<std::filesystem::path> dirs(data.begin(), data.end());
+    Json r = evaluate_datasets(m, dirs, o);
+    r["model"] = dir.string();
+    if (json_out == "-") {
+      std::cout << r.dump(2) << "\n";
+    } else {
+      std::cout << evaluation_text(r);
+      if (!json_out.empty()) save_json(json_out, r);
+    }
+    if (write_card) {
+      Json card = load_json(model_card_path(dir));
+      Json small = r;
+      small.erase("per_shard");
+      std::vector<std::string> names;
+      for (const auto& d : dirs) names.push_back(std::filesystem::absolute(d).lexically_normal().string());
+      small["data"] = names;
+      card["metrics"][o.split] = small;
+      save_json(model_card_path(dir), card);
+    }
+    return 0;
+  };
+#else
+  return [] {
+    throw Error("eval: this build has no libtorch, so no train module (install libtorch-dev and re-run cmake)");
+    return 1;
+  };
+#endif
+}
+
+}  // namespace omc::cli

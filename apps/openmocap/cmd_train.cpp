@@ -1,0 +1,82 @@
+// openmocap train: the solver networks from dataset shards (train/trainer.hpp).
+#include <fmt/format.h>
+
+#include <fstream>
+#include <iostream>
+#include <iterator>
+
+#include "commands.hpp"
+#include "openmocap/core/error.hpp"
+#if OPENMOCAP_HAVE_TORCH
+#include "openmocap/train/trainer.hpp"
+#endif
+
+namespace omc::cli {
+
+namespace {
+/// This process's command line (Linux /proc/self/cmdline), for the model card.
+std::string command_line() {
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), out;
+  for (char c : all) out += c == '\0' ? ' ' : c;
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out.empty() ? std::string("openmocap train") : out;
+}
+}  // namespace
+
+Runner register_train(CLI::App& app) {
+  auto* sub = app.add_subcommand("train", "Train the solver (position net, alignment, rotation net) on synth shards");
+#if OPENMOCAP_HAVE_TORCH
+  static TrainOptions o;
+  static std::vector<std::string> data;
+  static std::string out, init;
+  sub->add_option("--data", data, "Dataset folders (openmocap synth; manifest.json each)")->required()->expected(1, -1);
+  sub->add_option("--out", out, "Folder for checkpoints, state.json, log.csv and the exported model/")->required();
+  sub->add_option("--stage", o.stage, "position, rotation or both (one pass trains both nets)")
+      ->check(CLI::IsMember({"position", "rotation", "both"}));
+  sub->add_flag("--resume", o.resume, "Continue from the checkpoint in --out");
+  sub->add_option("--init", init, "Start from the weights of a model folder (architecture from its card)");
+  sub->add_option("--width", o.width, "Token width")->check(CLI::PositiveNumber);
+  sub->add_option("--depth", o.depth, "Attention blocks of the position net")->check(CLI::NonNegativeNumber);
+  sub->add_option("--rot-depth", o.rot_depth, "Attention blocks of the rotation net")->check(CLI::NonNegativeNumber);
+  sub->add_option("--heads", o.heads, "Attention heads")->check(CLI::PositiveNumber);
+  sub->add_option("--mlp-ratio", o.mlp_ratio, "Block MLP width / token width")->check(CLI::PositiveNumber);
+  sub->add_option("--batch", o.batch, "Frames per step")->check(CLI::PositiveNumber);
+  sub->add_option("--epoch-steps", o.epoch_steps, "Steps per epoch (validation, log row, checkpoint)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--epochs", o.epochs, "Epochs (0: until --time-budget)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--time-budget", o.time_budget_min, "Minutes; stop gracefully, validate and save")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--lr", o.lr, "Peak learning rate (AdamW)")->check(CLI::PositiveNumber);
+  sub->add_option("--weight-decay", o.weight_decay, "AdamW weight decay (matrices only)");
+  sub->add_option("--warmup", o.warmup_steps, "Linear warm-up steps")->check(CLI::NonNegativeNumber);
+  sub->add_option("--min-lr-ratio", o.min_lr_ratio, "Final lr / peak lr of the cosine decay");
+  sub->add_option("--grad-clip", o.grad_clip, "Max global gradient norm (0: off)");
+  sub->add_option("--w-vis", o.w_vis, "Weight of the clean visible marker term of L_P");
+  sub->add_option("--w-rot", o.w_rot, "Weight of the rotation loss (deg) in stage both");
+  sub->add_option("--seed", o.seed, "Seed of initialisation, sampling and augmentation");
+  sub->add_option("--threads", o.threads, "Torch threads (0: torch's default)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--occlusion-alpha", o.occlusion_alpha, "Sampler weight 1 + alpha * occluded fraction (0: uniform)");
+  sub->add_flag("!--no-augment", o.augment, "No random rotation about Z / translation");
+  sub->add_flag("!--no-mirror", o.mirror, "No mirrored samples");
+  sub->add_option("--val-frames", o.val_frames, "Frames of the val split per validation (0: all)");
+  sub->add_option("--max-train-frames", o.max_train_frames, "Cap on loaded train frames (0: all)");
+  sub->add_flag("!--no-progress", o.progress, "No progress bar");
+  return [] {
+    for (const auto& d : data) o.data.emplace_back(d);
+    o.out = out;
+    o.init = init;
+    o.command = command_line();
+    const TrainSummary s = run_training(o);
+    std::cout << s.text();
+    return 0;
+  };
+#else
+  return [] {
+    throw Error("train: this build has no libtorch (install libtorch-dev and re-run cmake)");
+    return 1;
+  };
+#endif
+}
+
+}  // namespace omc::cli

@@ -1,0 +1,63 @@
+#pragma once
+// Evaluation of a solver model over dataset shards with the Eigen
+// SolverModel (no libtorch): JPE (cm), JOE (deg), marker error (cm) over
+// occluded and over visible markers, overall, per shard, in the paper's
+// sequence occlusion buckets (a sequence is in the 20 % group if more than
+// half of its frames have over 20 % of their markers occluded; likewise 15,
+// 10, 5 %; each sequence goes to the highest group it qualifies for, the
+// rest to "<5%") and in per-frame buckets of the frame's occluded fraction.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "openmocap/core/json.hpp"
+#include "openmocap/dataset/shard.hpp"
+#include "openmocap/solver/metrics.hpp"
+#include "openmocap/solver/solver_model.hpp"
+
+namespace omc {
+
+/// The paper's thresholds (fractions of markers occluded).
+inline const std::vector<double> kOcclusionBuckets = {0.05, 0.10, 0.15, 0.20};
+
+/// Index into {"<5%", "5%", "10%", "15%", "20%"}: the highest threshold t
+/// such that more than half of the frames have an occluded fraction > t.
+int sequence_bucket(const std::vector<double>& frame_occluded_fraction);
+/// Index into {"0-5%", "5-10%", "10-15%", "15-20%", ">=20%"} of one frame.
+int frame_bucket(double occluded_fraction);
+const std::vector<std::string>& sequence_bucket_names();
+const std::vector<std::string>& frame_bucket_names();
+
+/// The shard's joints/markers must match the model's names (same order);
+/// throws omc::Error naming the first difference.
+void check_shard_matches_model(const Shard& shard, const SolverConfig& config, const std::string& name);
+
+/// Solves frames `frames` (all when empty) of `shard` in batches and adds
+/// them to `all`; per-frame-bucket accumulators get each frame too when
+/// given (size 5). Frames with no usable marker are skipped and counted in
+/// `skipped`. Returns the number of frames added.
+std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& shard, const std::vector<int>& frames,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped = nullptr, int batch = 256);
+
+struct EvalOptions {
+  std::string split = "test";     ///< train | val | test | all
+  int max_frames_per_shard = 0;   ///< 0: every frame; else evenly spaced frames
+  int batch = 256;
+  bool progress = true;
+};
+
+/// Every shard of the split in every folder. JSON keys: jpe_cm, joe_deg,
+/// marker_occluded_cm, marker_visible_cm, frames, skipped_frames, shards,
+/// occluded_fraction, split, seconds, frames_per_second, buckets
+/// {"sequence": [{name, sequences, frames, jpe_cm, ...}], "frame": [...]},
+/// per_shard [{file, split, bucket, occluded_fraction, frames, jpe_cm, ...}].
+/// Throws omc::Error when the split has no shard.
+Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
+                       const EvalOptions& options);
+
+/// A few lines for the terminal from evaluate_datasets' JSON.
+std::string evaluation_text(const Json& result);
+
+}  // namespace omc

@@ -1,0 +1,241 @@
+// Evaluation of a solver model over dataset shards (Eigen SolverModel).
+#include "openmocap/train/evaluation.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/progress.hpp"
+
+namespace omc {
+
+const std::vector<std::string>& sequence_bucket_names() {
+  static const std::vector<std::string> n = {"<5%", "5%", "10%", "15%", "20%"};
+  return n;
+}
+const std::vector<std::string>& frame_bucket_names() {
+  static const std::vector<std::string> n = {"0-5%", "5-10%", "10-15%", "15-20%", ">=20%"};
+  return n;
+}
+
+int sequence_bucket(const std::vector<double>& occ) {
+  if (occ.empty()) return 0;
+  int bucket = 0;
+  for (size_t t = 0; t < kOcclusionBuckets.size(); ++t) {
+    size_t over = 0;
+    for (double o : occ)
+      if (o > kOcclusionBuckets[t]) ++over;
+    if (2 * over > occ.size()) bucket = static_cast<int>(t) + 1;
+  }
+  return bucket;
+}
+
+int frame_bucket(double o) {
+  int b = 0;
+  for (size_t t = 0; t < kOcclusionBuckets.size(); ++t)
+    if (o >= kOcclusionBuckets[t] - 1e-12) b = static_cast<int>(t) + 1;
+  return b;
+}
+
+void check_shard_matches_model(const Shard& shard, const SolverConfig& c, const std::string& name) {
+  if (shard.marker_names != c.marker_names) {
+    std::string detail;
+    for (size_t k = 0; k < std::max(shard.marker_names.size(), c.marker_names.size()); ++k) {
+      std::string a = k < shard.marker_names.size() ? shard.marker_names[k] : "(none)";
+      std::string b = k < c.marker_names.size() ? c.marker_names[k] : "(none)";
+      if (a != b) {
+        detail = fmt::format("marker {} is {} in the shard, {} in the model", k, a, b);
+        break;
+      }
+    }
+    throw Error::in_file(name, "markers differ from the model's layout " + c.layout + ": " + detail);
+  }
+  if (shard.joint_names != c.joint_names)
+    throw Error::in_file(name, fmt::format("joints differ from the model's ({} vs {} joints or other names)",
+                                           shard.joint_names.size(), c.joint_names.size()));
+}
+
+std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames_in,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped, int batch) {
+  const int K = s.markers, J = s.joints;
+  std::vector<int> frames = frames_in;
+  if (frames.empty())
+    for (int f = 0; f < s.frames; ++f) frames.push_back(f);
+  batch = std::max(1, batch);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> out;
+  std::vector<Vec3f> m;
+  std::vector<std::uint8_t> vis;
+  std::vector<Vec3> jg(J), mg(K);
+  std::vector<Mat3> rp(J), rg(J);
+  std::int64_t added = 0;
+  for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
+    const int n = static_cast<int>(std::min<size_t>(batch, frames.size() - b0));
+    m.resize(static_cast<size_t>(n) * K);
+    vis.resize(static_cast<size_t>(n) * K);
+    for (int i = 0; i < n; ++i) {
+      const int f = frames[b0 + i];
+      for (int k = 0; k < K; ++k) {
+        const size_t src = static_cast<size_t>(f) * K + k, dst = static_cast<size_t>(i) * K + k;
+        vis[dst] = s.visible[src];
+        m[dst] = vis[dst] ? Vec3f(s.M1[src * 3], s.M1[src * 3 + 1], s.M1[src * 3 + 2])
+                          : Vec3f(NAN, NAN, NAN);
+      }
+    }
+    model.solve_batch(m.data(), vis.data(), n, out, ws);
+    for (int i = 0; i < n; ++i) {
+      const int f = frames[b0 + i];
+      const auto& o = out[i];
+      if (!o.valid) {
+        if (skipped) ++*skipped;
+        continue;
+      }
+      for (int j = 0; j < J; ++j) {
+        const size_t q = static_cast<size_t>(f) * J + j;
+        jg[j] = Vec3(s.J_t[q * 3], s.J_t[q * 3 + 1], s.J_t[q * 3 + 2]);
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) rg[j](r, c) = s.J_R[q * 9 + r * 3 + c];
+        rp[j] = o.joint_rotations[j].toRotationMatrix();
+      }
+      for (int k = 0; k < K; ++k) {
+        const size_t q = static_cast<size_t>(f) * K + k;
+        mg[k] = Vec3(s.M[q * 3], s.M[q * 3 + 1], s.M[q * 3 + 2]);
+      }
+      const std::uint8_t* v = &s.visible[static_cast<size_t>(f) * K];
+      all.add_frame(o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
+      if (frame_buckets) {
+        int hidden = 0;
+        for (int k = 0; k < K; ++k) hidden += v[k] ? 0 : 1;
+        (*frame_buckets)[frame_bucket(static_cast<double>(hidden) / K)].add_frame(
+            o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
+      }
+      ++added;
+    }
+  }
+  return added;
+}
+
+Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
+                       const EvalOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& c = model.config();
+  struct Item {
+    const ShardReader* reader;
+    int index;
+  };
+  std::vector<std::unique_ptr<ShardReader>> readers;
+  std::vector<Item> items;
+  for (const auto& d : data) {
+    readers.push_back(std::make_unique<ShardReader>(d));
+    const auto& r = *readers.back();
+    std::vector<int> idx;
+    if (options.split == "all") {
+      for (int i = 0; i < r.size(); ++i) idx.push_back(i);
+    } else {
+      idx = r.split(options.split);
+    }
+    for (int i : idx)
+      if (r.exists(i)) items.push_back({&r, i});
+  }
+  if (items.empty()) throw Error("eval: no shard of split '" + options.split + "' in the given data folders");
+
+  const int nb = static_cast<int>(sequence_bucket_names().size());
+  MetricsAccumulator all(c.parents);
+  std::vector<MetricsAccumulator> seq(nb, MetricsAccumulator(c.parents)), frm(nb, MetricsAccumulator(c.parents));
+  std::vector<int> seq_count(nb, 0);
+  std::int64_t skipped = 0, samples = 0, hidden = 0;
+  Json per_shard = Json::array();
+  ProgressOptions po;
+  po.label = "eval";
+  po.unit = "shards";
+  std::unique_ptr<ProgressBar> bar;
+  if (options.progress) bar = std::make_unique<ProgressBar>(static_cast<std::int64_t>(items.size()), po);
+  for (const auto& it : items) {
+    const auto& e = it.reader->entries()[it.index];
+    const std::string name = (it.reader->dir() / e.file).string();
+    Shard s = it.reader->load(it.index);
+    check_shard_matches_model(s, c, name);
+    std::vector<int> frames;
+    if (options.max_frames_per_shard > 0 && s.frames > options.max_frames_per_shard) {
+      for (int i = 0; i < options.max_frames_per_shard; ++i)
+        frames.push_back(static_cast<int>(static_cast<std::int64_t>(i) * s.frames / options.max_frames_per_shard));
+    }
+    const auto occ = s.frame_occluded_fraction();
+    const int b = sequence_bucket(occ);
+    MetricsAccumulator one(c.parents);
+    std::int64_t sk = 0;
+    evaluate_shard_frames(model, s, frames, one, &frm, &sk, options.batch);
+    skipped += sk;
+    all.merge(one);
+    seq[b].merge(one);
+    ++seq_count[b];
+    for (auto v : s.visible) hidden += v ? 0 : 1;
+    samples += static_cast<std::int64_t>(s.visible.size());
+    Json j = one.result().to_json();
+    j["file"] = e.file;
+    j["split"] = e.split;
+    j["bucket"] = sequence_bucket_names()[b];
+    j["occluded_fraction"] = s.occluded_fraction();
+    j["skipped_frames"] = sk;
+    per_shard.push_back(j);
+    if (bar) bar->advance();
+  }
+  if (bar) bar->finish();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  Json out = all.result().to_json();
+  out["split"] = options.split;
+  out["shards"] = static_cast<int>(items.size());
+  out["skipped_frames"] = skipped;
+  out["occluded_fraction"] = samples ? static_cast<double>(hidden) / samples : 0.0;
+  out["seconds"] = seconds;
+  out["frames_per_second"] = seconds > 0 ? out["frames"].get<double>() / seconds : 0.0;
+  Json sb = Json::array(), fb = Json::array();
+  for (int b = 0; b < nb; ++b) {
+    Json j = seq[b].result().to_json();
+    j["name"] = sequence_bucket_names()[b];
+    j["min_occluded_fraction"] = b == 0 ? 0.0 : kOcclusionBuckets[b - 1];
+    j["sequences"] = seq_count[b];
+    sb.push_back(j);
+    Json k = frm[b].result().to_json();
+    k["name"] = frame_bucket_names()[b];
+    fb.push_back(k);
+  }
+  out["buckets"] = Json{{"rule", "sequence: highest t in {5,10,15,20}% such that more than half of its frames have "
+                                 "more than t of their markers occluded; frame: the frame's occluded fraction"},
+                        {"sequence", sb},
+                        {"frame", fb}};
+  out["per_shard"] = per_shard;
+  return out;
+}
+
+std::string evaluation_text(const Json& r) {
+  auto num = [](const Json& v, const char* fmtstr) {
+    return v.is_number() ? fmt::format(fmt::runtime(fmtstr), v.get<double>()) : std::string("n/a");
+  };
+  std::string s;
+  s += fmt::format("split {}: {} shards, {} frames ({} skipped: no visible marker), {:.1f} % markers occluded\n",
+                   r.value("split", std::string()), r.value("shards", 0), r.value("frames", 0),
+                   r.value("skipped_frames", 0), 100.0 * r.value("occluded_fraction", 0.0));
+  s += fmt::format("  JPE {} cm   JOE {} deg   marker error: occluded {} cm, visible {} cm\n",
+                   num(r["jpe_cm"], "{:.2f}"), num(r["joe_deg"], "{:.2f}"), num(r["marker_occluded_cm"], "{:.2f}"),
+                   num(r["marker_visible_cm"], "{:.2f}"));
+  if (r.contains("buckets")) {
+    s += "  sequence buckets (paper):\n";
+    for (const auto& b : r["buckets"]["sequence"])
+      s += fmt::format("    {:>5}  {:3d} seq {:7d} frames  JPE {:>6} cm  JOE {:>6} deg  occluded markers {:>6} cm\n",
+                       b["name"].get<std::string>(), b["sequences"].get<int>(), b["frames"].get<std::int64_t>(),
+                       num(b["jpe_cm"], "{:.2f}"), num(b["joe_deg"], "{:.2f}"), num(b["marker_occluded_cm"], "{:.2f}"));
+    s += "  frame buckets:\n";
+    for (const auto& b : r["buckets"]["frame"])
+      s += fmt::format("    {:>6}  {:7d} frames  JPE {:>6} cm  JOE {:>6} deg  occluded markers {:>6} cm\n",
+                       b["name"].get<std::string>(), b["frames"].get<std::int64_t>(), num(b["jpe_cm"], "{:.2f}"),
+                       num(b["joe_deg"], "{:.2f}"), num(b["marker_occluded_cm"], "{:.2f}"));
+  }
+  return s;
+}
+
+}  // namespace omc

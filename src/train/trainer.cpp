@@ -1,0 +1,659 @@
+// openmocap train: data in memory, occlusion-weighted batches with
+// augmentation (rotation about Z, translation, mirroring), AdamW with
+// warm-up + cosine decay, validation through the Eigen SolverModel every
+// epoch, CSV log, checkpoints with resume, model export (train/nets.hpp).
+#include "openmocap/train/trainer.hpp"
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <memory>
+#include <random>
+
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/file.hpp"
+#include "openmocap/core/progress.hpp"
+#include "openmocap/dataset/sampler.hpp"
+#include "openmocap/dataset/shard.hpp"
+#include "openmocap/markers/marker_layout.hpp"
+#include "openmocap/solver/alignment.hpp"
+#include "openmocap/solver/solver_model.hpp"
+#include "openmocap/train/evaluation.hpp"
+#include "openmocap/train/nets.hpp"
+
+namespace omc {
+
+namespace fs = std::filesystem;
+
+bool training_available() { return true; }
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int) { g_stop = true; }
+
+/// The arrays of one shard the trainer needs (train split, in memory).
+struct TrainShard {
+  int F = 0;
+  std::vector<float> M1, M, Jt, JR;
+  std::vector<std::uint8_t> vis, shifted;
+};
+
+struct ValSet {
+  std::vector<Shard> shards;
+  std::vector<std::vector<int>> frames;  ///< per shard, the fixed subset
+  std::int64_t total = 0;
+};
+
+const char* kCsvHeader =
+    "step,epoch,lr,samples,seconds,loss,loss_m_occ,loss_m_shift,loss_m_vis,loss_j,loss_rot,"
+    "val_jpe_cm,val_joe_deg,val_marker_occ_cm,val_marker_vis_cm,frames_per_second\n";
+
+std::string csv_num(double v) { return std::isfinite(v) ? fmt::format("{:.5g}", v) : std::string(""); }
+double json_num(const Json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
+}
+
+/// lr multiplier: linear warm-up then cosine from 1 to min_ratio over progress p in [0, 1].
+double lr_factor(std::int64_t step, double p, int warmup, double min_ratio) {
+  const double w = warmup > 0 ? std::min(1.0, static_cast<double>(step + 1) / warmup) : 1.0;
+  p = std::clamp(p, 0.0, 1.0);
+  return w * (min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + std::cos(M_PI * p)));
+}
+
+void atomic_torch_save_module(const torch::nn::Module& m, const fs::path& path) {
+  const fs::path tmp = path.string() + ".tmp";
+  torch::serialize::OutputArchive a;
+  m.save(a);
+  a.save_to(tmp.string());
+  fs::rename(tmp, path);
+}
+
+}  // namespace
+
+std::string TrainSummary::text() const {
+  auto v = [](const Json& j, const char* k) {
+    return j.contains(k) && j[k].is_number() ? fmt::format("{:.2f}", j[k].get<double>()) : std::string("n/a");
+  };
+  return fmt::format(
+      "trained {} steps ({} samples) in {:.1f} min total, {:.0f} frames/s this session{}\n"
+      "  val: JPE {} cm, JOE {} deg, marker occluded {} cm, visible {} cm (best JPE {} cm)\n"
+      "  model: {}\n",
+      steps, samples, seconds / 60.0, frames_per_second, stopped_by_budget ? " (stopped by time budget)" : "",
+      v(val, "jpe_cm"), v(val, "joe_deg"), v(val, "marker_occluded_cm"), v(val, "marker_visible_cm"),
+      v(best_val, "jpe_cm"), model_dir.string());
+}
+
+TrainSummary run_training(const TrainOptions& o) {
+  using clock = std::chrono::steady_clock;
+  const auto t_start = clock::now();
+  if (o.data.empty()) throw Error("train: no --data folder");
+  if (o.out.empty()) throw Error("train: no --out folder");
+  if (o.stage != "position" && o.stage != "rotation" && o.stage != "both")
+    throw Error("train: --stage must be position, rotation or both, not '" + o.stage + "'");
+  if (o.epochs <= 0 && o.time_budget_min <= 0) throw Error("train: give --epochs or --time-budget (or both)");
+  if (o.batch <= 0 || o.epoch_steps <= 0) throw Error("train: --batch and --epoch-steps must be positive");
+  if (o.threads > 0) torch::set_num_threads(o.threads);
+  fs::create_directories(o.out);
+  const fs::path ckpt_pos = o.out / "checkpoint_position.pt", ckpt_rot = o.out / "checkpoint_rotation.pt",
+                 ckpt_opt = o.out / "checkpoint_optimizer.pt", state_path = o.out / "state.json",
+                 csv_path = o.out / "log.csv", model_dir = o.out / "model", best_dir = o.out / "best";
+  auto say = [&](const std::string& s) {
+    std::fputs(s.c_str(), stderr);
+    std::fflush(stderr);
+  };
+
+  // ---- data -----------------------------------------------------------------
+  std::vector<std::unique_ptr<ShardReader>> readers;
+  std::vector<std::string> marker_names, joint_names;
+  std::vector<int> parents;
+  std::string layout_name;
+  Json data_card = Json::object();
+  Json folders = Json::array();
+  std::vector<TrainShard> train;
+  OcclusionSampler sampler(OcclusionSamplerOptions{o.occlusion_alpha, 1.0});
+  std::vector<Vec3> rest_marker_sum, rest_joint_sum;
+  int rest_count = 0;
+  std::int64_t train_frames = 0;
+  ValSet val;
+  int missing_shards = 0;
+  auto check_names = [&](const Shard& s, const std::string& name) {
+    if (marker_names.empty()) {
+      marker_names = s.marker_names;
+      joint_names = s.joint_names;
+      parents.assign(s.parents.begin(), s.parents.end());
+      return;
+    }
+    if (s.marker_names != marker_names)
+      throw Error::in_file(name, "marker names differ from the first shard's (one layout per training run)");
+    if (s.joint_names != joint_names || std::vector<int>(s.parents.begin(), s.parents.end()) != parents)
+      throw Error::in_file(name, "skeleton (joint names or parents) differs from the first shard's");
+  };
+  for (const auto& d : o.data) {
+    readers.push_back(std::make_unique<ShardReader>(d));
+    const auto& r = *readers.back();
+    const Json settings = r.manifest().value("settings", Json::object());
+    const std::string lay = settings.value("layout_name", settings.value("layout", std::string("cmu41")));
+    if (layout_name.empty()) layout_name = settings.value("layout", lay);
+    int n_train = 0, n_val = 0;
+    std::int64_t f_train = 0;
+    for (int i : r.split("train")) {
+      if (!r.exists(i)) {
+        ++missing_shards;
+        continue;
+      }
+      const std::string name = (r.dir() / r.entries()[i].file).string();
+      Shard s = r.load(i);
+      check_names(s, name);
+      if (s.frames == 0) continue;
+      // Rest pose of this body, centred on its markers' per-axis median.
+      std::vector<Vec3> rm(s.markers), rj(s.joints);
+      for (int k = 0; k < s.markers; ++k) rm[k] = Vec3(s.rest_markers[3 * k], s.rest_markers[3 * k + 1], s.rest_markers[3 * k + 2]);
+      for (int j = 0; j < s.joints; ++j) rj[j] = Vec3(s.rest_joints[3 * j], s.rest_joints[3 * j + 1], s.rest_joints[3 * j + 2]);
+      const Vec3 c = median_centre(rm);
+      if (rest_marker_sum.empty()) {
+        rest_marker_sum.assign(s.markers, Vec3::Zero());
+        rest_joint_sum.assign(s.joints, Vec3::Zero());
+      }
+      for (int k = 0; k < s.markers; ++k) rest_marker_sum[k] += rm[k] - c;
+      for (int j = 0; j < s.joints; ++j) rest_joint_sum[j] += rj[j] - c;
+      ++rest_count;
+      if (o.max_train_frames > 0 && train_frames + s.frames > o.max_train_frames) continue;
+      sampler.add(s);
+      TrainShard t;
+      t.F = s.frames;
+      t.M1 = std::move(s.M1);
+      t.M = std::move(s.M);
+      t.Jt = std::move(s.J_t);
+      t.JR = std::move(s.J_R);
+      t.vis = std::move(s.visible);
+      t.shifted = std::move(s.shifted);
+      train.push_back(std::move(t));
+      train_frames += s.frames;
+      f_train += s.frames;
+      ++n_train;
+    }
+    for (int i : r.split("val")) {
+      if (!r.exists(i)) continue;
+      const std::string name = (r.dir() / r.entries()[i].file).string();
+      Shard s = r.load(i);
+      check_names(s, name);
+      if (s.frames == 0) continue;
+      val.total += s.frames;
+      val.shards.push_back(std::move(s));
+      ++n_val;
+    }
+    folders.push_back(Json{{"folder", fs::absolute(d).lexically_normal().string()},
+                           {"train_shards", n_train},
+                           {"train_frames", f_train},
+                           {"val_shards", n_val},
+                           {"body", settings.value("body", std::string())},
+                           {"layout", lay},
+                           {"rig", settings.value("rig_name", settings.value("rig", std::string()))},
+                           {"shapes_per_split", settings.value("shapes_per_split", 0)},
+                           {"max_frames", settings.value("max_frames", 0)},
+                           {"corruption", settings.value("corruption", Json::object())}});
+  }
+  if (train.empty()) throw Error("train: no train-split shard found in the --data folders");
+  const int K = static_cast<int>(marker_names.size()), J = static_cast<int>(joint_names.size());
+
+  // Fixed validation subset: evenly spaced frames, spread over the val shards.
+  if (!val.shards.empty()) {
+    const std::int64_t want = o.val_frames > 0 ? std::min<std::int64_t>(o.val_frames, val.total) : val.total;
+    for (const auto& s : val.shards) {
+      std::vector<int> f;
+      const std::int64_t n = std::max<std::int64_t>(1, (want * s.frames + val.total - 1) / val.total);
+      for (std::int64_t i = 0; i < n && i < s.frames; ++i) f.push_back(static_cast<int>(i * s.frames / n));
+      val.frames.push_back(std::move(f));
+    }
+  }
+  std::int64_t val_used = 0;
+  for (const auto& f : val.frames) val_used += static_cast<std::int64_t>(f.size());
+
+  // ---- configuration and networks ----------------------------------------------
+  SolverConfig config;
+  ModelCard init_card;
+  Json state = Json::object();
+  const bool resuming = o.resume && fs::exists(state_path) && fs::exists(ckpt_pos);
+  if (o.resume && !resuming) say(fmt::format("train: nothing to resume in {} (starting fresh)\n", o.out.string()));
+  if (resuming) {
+    state = load_json(state_path);
+    config = SolverConfig::from_json(state.at("architecture"), state_path.string());
+  } else if (!o.init.empty()) {
+    auto files = read_model_files(o.init);
+    config = files.card.config;
+    init_card = files.card;
+  } else {
+    config.width = o.width;
+    config.depth = o.depth;
+    config.heads = o.heads;
+    config.rot_depth = o.rot_depth;
+    config.mlp_ratio = o.mlp_ratio;
+    config.use_joint_tokens = o.use_joint_tokens;
+    MarkerLayout layout = MarkerLayout::builtin(layout_name);
+    if (layout.names() != marker_names)
+      throw Error("train: the shards' marker names are not those of layout " + layout_name);
+    std::vector<Vec3> rest(K);
+    for (int k = 0; k < K; ++k) rest[k] = rest_marker_sum[k] / rest_count;
+    config.set_layout(layout, rest);
+    config.joint_names = joint_names;
+    config.parents = parents;
+  }
+  config.validate();
+  if (config.marker_names != marker_names || config.joint_names != joint_names)
+    throw Error("train: the data's markers or joints differ from the model being trained/resumed");
+  if (o.stage == "rotation" && !resuming && o.init.empty())
+    throw Error("train: --stage rotation needs a trained position net: --init MODEL_DIR or --resume");
+
+  torch::manual_seed(o.seed);
+  train::SolverNets nets = o.init.empty() || resuming ? train::make_nets(config) : train::load_model(o.init);
+  if (resuming) {
+    torch::serialize::InputArchive a;
+    a.load_from(ckpt_pos.string());
+    nets.position->load(a);
+    torch::serialize::InputArchive b;
+    b.load_from(ckpt_rot.string());
+    nets.rotation->load(b);
+  }
+  // Mean rest joints of the training bodies (the BVH skeleton of `solve`).
+  Json rest_joints = Json::array();
+  if (resuming && state.contains("rest_joints")) {
+    rest_joints = state["rest_joints"];
+  } else if (!o.init.empty() && init_card.extra.contains("rest_joints")) {
+    rest_joints = init_card.extra["rest_joints"];
+  } else {
+    for (int j = 0; j < J; ++j) {
+      Vec3 p = rest_joint_sum[j] / rest_count;
+      rest_joints.push_back({p.x(), p.y(), p.z()});
+    }
+  }
+
+  const bool train_pos = o.stage != "rotation", train_rot = o.stage != "position";
+  std::vector<torch::Tensor> decay, no_decay;
+  auto collect = [&](torch::nn::Module& m) {
+    for (auto& p : m.named_parameters(true)) {
+      const bool is_matrix = p.value().dim() == 2 && p.key().find("weight") != std::string::npos;
+      (is_matrix ? decay : no_decay).push_back(p.value());
+    }
+  };
+  if (train_pos) collect(*nets.position);
+  if (train_rot) collect(*nets.rotation);
+  for (auto& p : nets.position->parameters()) p.set_requires_grad(train_pos);
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(decay, std::make_unique<torch::optim::AdamWOptions>(
+                                 torch::optim::AdamWOptions(o.lr).weight_decay(o.weight_decay)));
+  groups.emplace_back(no_decay,
+                      std::make_unique<torch::optim::AdamWOptions>(torch::optim::AdamWOptions(o.lr).weight_decay(0.0)));
+  torch::optim::AdamW opt(groups, torch::optim::AdamWOptions(o.lr));
+  std::int64_t step = 0, samples = 0;
+  double prior_seconds = 0;
+  int epoch = 0;
+  Json best_val = Json::object(), last_val = Json::object();
+  double schedule_seconds = o.time_budget_min * 60.0;
+  std::int64_t total_steps = o.epochs > 0 ? static_cast<std::int64_t>(o.epochs) * o.epoch_steps : 0;
+  if (resuming) {
+    if (state.value("stage", std::string()) == o.stage && fs::exists(ckpt_opt)) {
+      torch::serialize::InputArchive a;
+      a.load_from(ckpt_opt.string());
+      opt.load(a);
+    } else {
+      say("train: stage changed (or no optimizer state): fresh optimizer moments\n");
+    }
+    step = state.value("step", std::int64_t(0));
+    samples = state.value("samples", std::int64_t(0));
+    prior_seconds = state.value("seconds", 0.0);
+    epoch = state.value("epoch", 0);
+    best_val = state.value("best_val", Json::object());
+    last_val = state.value("val", Json::object());
+    if (state.value("stage", std::string()) != o.stage) {
+      // A new stage restarts its own schedule.
+      step = 0;
+      prior_seconds = 0;
+      best_val = Json::object();
+    }
+    // The schedule's horizon extends by this session's budget.
+    schedule_seconds = prior_seconds + o.time_budget_min * 60.0;
+    if (total_steps > 0) total_steps += step;
+  }
+
+  // Mirror maps (left/right) of markers and joints.
+  std::vector<int> mirror_k(K), mirror_j(J);
+  bool can_mirror = o.mirror;
+  {
+    MarkerLayout layout = MarkerLayout::builtin(config.layout.empty() ? layout_name : config.layout);
+    for (int k = 0; k < K; ++k) {
+      const int m = layout.mirror_index(k);
+      mirror_k[k] = m;
+      if (m < 0 || m >= K) can_mirror = false;
+    }
+    for (int j = 0; j < J; ++j) {
+      auto it = std::find(joint_names.begin(), joint_names.end(), mirror_joint_name(joint_names[j]));
+      if (it == joint_names.end()) {
+        can_mirror = false;
+        mirror_j[j] = j;
+      } else {
+        mirror_j[j] = static_cast<int>(it - joint_names.begin());
+      }
+    }
+    if (o.mirror && !can_mirror) say("train: layout or skeleton has no complete left/right map: no mirroring\n");
+  }
+
+  // ---- card, logging ------------------------------------------------------------
+  data_card["folders"] = folders;
+  data_card["train_shards"] = static_cast<int>(train.size());
+  data_card["train_frames"] = train_frames;
+  data_card["val_shards"] = static_cast<int>(val.shards.size());
+  data_card["val_frames_per_epoch"] = val_used;
+  data_card["missing_train_shards"] = missing_shards;
+  data_card["sampling"] = Json{{"rule", "OcclusionSampler w = 1 + alpha * o"}, {"alpha", o.occlusion_alpha}};
+  data_card["augmentation"] = Json{{"rotate_z", o.augment},
+                                   {"translate_xy_m", o.augment ? o.translate_m : 0.0},
+                                   {"mirror_p", can_mirror ? 0.5 : 0.0}};
+  const bool new_csv = !(resuming && fs::exists(csv_path));
+  std::ofstream csv(csv_path, new_csv ? std::ios::trunc : std::ios::app);
+  if (!csv) throw Error::in_file(csv_path.string(), "cannot write the training log");
+  if (new_csv) csv << kCsvHeader;
+  say(fmt::format("train: stage {}, {} train shards ({} frames), {} val shards ({} frames per validation), "
+                  "K {} J {}, width {} depth {} rot_depth {} heads {}{}; data loaded in {:.1f} s\n",
+                  o.stage, train.size(), train_frames, val.shards.size(), val_used, K, J, config.width,
+                  config.depth, config.rot_depth, config.heads,
+                  resuming ? fmt::format(", resumed at step {}", step) : std::string(),
+                  std::chrono::duration<double>(clock::now() - t_start).count()));
+
+  auto make_card = [&](double seconds) {
+    ModelCard card;
+    card.data = data_card;
+    card.command = o.command;
+    card.training_time_s = seconds;
+    card.metrics = Json{{"val", last_val}, {"best_val", best_val}};
+    card.extra = Json{{"stage", o.stage},
+                      {"steps", step},
+                      {"samples", samples},
+                      {"epochs", epoch},
+                      {"epoch_steps", o.epoch_steps},
+                      {"batch", o.batch},
+                      {"optimizer", Json{{"name", "AdamW"},
+                                         {"lr", o.lr},
+                                         {"weight_decay", o.weight_decay},
+                                         {"warmup_steps", o.warmup_steps},
+                                         {"schedule", total_steps > 0 ? "cosine over steps" : "cosine over time budget"},
+                                         {"min_lr_ratio", o.min_lr_ratio},
+                                         {"grad_clip", o.grad_clip}}},
+                      {"loss", Json{{"position", "L_Mocc + L_Mshift + 2 L_J + w_vis L_Mvis (cm)"},
+                                    {"w_vis", o.w_vis},
+                                    {"rotation", "mean geodesic angle (deg) of the Gram-Schmidt 6D output"},
+                                    {"w_rot", o.w_rot}}},
+                      {"seed", o.seed},
+                      {"torch_threads", torch::get_num_threads()},
+                      {"rest_joints", rest_joints}};
+    return card;
+  };
+
+  // ---- batch buffers ------------------------------------------------------------
+  const int B = o.batch;
+  std::vector<float> in_m(static_cast<size_t>(B) * K * 3), gt_m(in_m.size()), gt_j(static_cast<size_t>(B) * J * 3),
+      gt_r(static_cast<size_t>(B) * J * 9), w_occ(static_cast<size_t>(B) * K), w_shift(w_occ.size()),
+      w_clean(w_occ.size()), vis_f(w_occ.size());
+  std::vector<std::uint8_t> vis_u(w_occ.size());
+  std::vector<double> scratch(K);
+  std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(step) + 1);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+
+  auto fill_batch = [&]() {
+    for (int b = 0; b < B; ++b) {
+      FrameRef ref;
+      const TrainShard* s = nullptr;
+      for (int tries = 0;; ++tries) {
+        ref = sampler.sample(rng);
+        s = &train[ref.shard];
+        int nv = 0;
+        for (int k = 0; k < K; ++k) nv += s->vis[static_cast<size_t>(ref.frame) * K + k] ? 1 : 0;
+        if (nv > 0 || tries > 100) break;
+      }
+      const bool mir = can_mirror && uni(rng) < 0.5;
+      Mat3 R = Mat3::Identity();
+      Vec3 t = Vec3::Zero();
+      if (o.augment) {
+        const double a = 2.0 * M_PI * uni(rng);
+        R = Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatrix();
+        t = Vec3((2 * uni(rng) - 1) * o.translate_m, (2 * uni(rng) - 1) * o.translate_m, 0.0);
+      }
+      Mat3 S = Mat3::Identity();
+      if (mir) S(0, 0) = -1;
+      const Mat3 RS = R * S;
+      auto tr = [&](const float* p) { return Vec3(RS * Vec3(p[0], p[1], p[2]) + t); };
+      const size_t f = static_cast<size_t>(ref.frame);
+      Vec3f* mk = reinterpret_cast<Vec3f*>(&in_m[static_cast<size_t>(b) * K * 3]);
+      for (int k = 0; k < K; ++k) {
+        const int src = mir ? mirror_k[k] : k;
+        const size_t q = f * K + src, d = static_cast<size_t>(b) * K + k;
+        vis_u[d] = s->vis[q];
+        const Vec3 pin = tr(&s->M1[q * 3]);
+        mk[k] = vis_u[d] ? Vec3f(pin.cast<float>()) : Vec3f::Zero();
+        const Vec3 pg = tr(&s->M[q * 3]);
+        for (int a = 0; a < 3; ++a) gt_m[d * 3 + a] = static_cast<float>(pg[a]);
+        const bool sh = s->shifted[q] != 0;
+        w_occ[d] = vis_u[d] ? 0.f : 1.f;
+        w_shift[d] = vis_u[d] && sh ? 1.f : 0.f;
+        w_clean[d] = vis_u[d] && !sh ? 1.f : 0.f;
+        vis_f[d] = vis_u[d] ? 1.f : 0.f;
+      }
+      Vec3 c;
+      robust_centre(mk, &vis_u[static_cast<size_t>(b) * K], K, c, scratch.data());
+      const Vec3f cf = c.cast<float>();
+      for (int k = 0; k < K; ++k) {
+        const size_t d = static_cast<size_t>(b) * K + k;
+        if (vis_u[d]) mk[k] -= cf;
+        for (int a = 0; a < 3; ++a) gt_m[d * 3 + a] -= cf[a];
+      }
+      for (int j = 0; j < J; ++j) {
+        const int src = mir ? mirror_j[j] : j;
+        const size_t q = f * J + src, d = static_cast<size_t>(b) * J + j;
+        const Vec3 p = tr(&s->Jt[q * 3]) - c;
+        for (int a = 0; a < 3; ++a) gt_j[d * 3 + a] = static_cast<float>(p[a]);
+        Mat3 Rw;
+        for (int r = 0; r < 3; ++r)
+          for (int cc = 0; cc < 3; ++cc) Rw(r, cc) = s->JR[q * 9 + r * 3 + cc];
+        const Mat3 Ro = RS * Rw * S;
+        for (int r = 0; r < 3; ++r)
+          for (int cc = 0; cc < 3; ++cc) gt_r[d * 9 + r * 3 + cc] = static_cast<float>(Ro(r, cc));
+      }
+    }
+  };
+
+  // ---- validation ------------------------------------------------------------------
+  auto validate = [&]() -> Json {
+    if (val.shards.empty()) return Json::object();
+    torch::NoGradGuard ng;
+    ModelCard card = make_card(0);
+    card.config = nets.config;
+    SolverModel model = SolverModel::from_weights(card, train::export_weights(nets));
+    MetricsAccumulator acc(config.parents);
+    std::int64_t skipped = 0;
+    for (size_t i = 0; i < val.shards.size(); ++i)
+      evaluate_shard_frames(model, val.shards[i], val.frames[i], acc, nullptr, &skipped, 256);
+    Json j = acc.result().to_json();
+    j["skipped_frames"] = skipped;
+    return j;
+  };
+
+  // ---- loop --------------------------------------------------------------------------
+  g_stop = false;
+  auto old_int = std::signal(SIGINT, on_stop_signal);
+  auto old_term = std::signal(SIGTERM, on_stop_signal);
+  const double budget_s = o.time_budget_min > 0 ? o.time_budget_min * 60.0 : 0.0;
+  ProgressOptions po;
+  po.label = "train " + o.stage;
+  po.unit = total_steps > 0 ? "steps" : "s";
+  po.force = false;
+  std::unique_ptr<ProgressBar> bar;
+  std::int64_t bar_total = total_steps > 0 ? total_steps - step : static_cast<std::int64_t>(budget_s);
+  if (o.progress) bar = std::make_unique<ProgressBar>(bar_total, po);
+  const auto t_loop = clock::now();
+  std::int64_t session_samples = 0;
+  double session_train_s = 0;
+  bool stopped_by_budget = false;
+  auto session_elapsed = [&] { return std::chrono::duration<double>(clock::now() - t_start).count(); };
+  double bar_s = 0;
+  nets.train(true);
+  if (!train_pos) nets.position->eval();
+
+  while (true) {
+    if (total_steps > 0 && step >= total_steps) break;
+    if (budget_s > 0 && session_elapsed() >= budget_s) {
+      stopped_by_budget = true;
+      break;
+    }
+    if (g_stop) break;
+    double sums[6] = {0, 0, 0, 0, 0, 0};
+    int n_steps = 0;
+    double lr_now = o.lr;
+    const auto t_epoch = clock::now();
+    for (int i = 0; i < o.epoch_steps; ++i) {
+      if (total_steps > 0 && step >= total_steps) break;
+      if (budget_s > 0 && session_elapsed() >= budget_s) break;
+      if (g_stop) break;
+      const double train_s = prior_seconds + session_train_s +
+                             std::chrono::duration<double>(clock::now() - t_epoch).count();
+      const double p = total_steps > 0 ? static_cast<double>(step) / total_steps
+                                       : (schedule_seconds > 0 ? train_s / schedule_seconds : 0.0);
+      lr_now = o.lr * lr_factor(step, p, o.warmup_steps, o.min_lr_ratio);
+      for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr_now);
+
+      fill_batch();
+      auto tin = torch::from_blob(in_m.data(), {B, K, 3}, torch::kFloat);
+      auto tvis = torch::from_blob(vis_f.data(), {B, K}, torch::kFloat);
+      auto tgm = torch::from_blob(gt_m.data(), {B, K, 3}, torch::kFloat);
+      auto tgj = torch::from_blob(gt_j.data(), {B, J, 3}, torch::kFloat);
+      auto tocc = torch::from_blob(w_occ.data(), {B, K}, torch::kFloat);
+      auto tsh = torch::from_blob(w_shift.data(), {B, K}, torch::kFloat);
+      auto tcl = torch::from_blob(w_clean.data(), {B, K}, torch::kFloat);
+
+      train::PositionNetImpl::Output pos;
+      torch::Tensor loss = torch::zeros({});
+      double parts[6] = {0, 0, 0, 0, 0, 0};
+      {
+        std::unique_ptr<torch::NoGradGuard> ng;
+        if (!train_pos) ng = std::make_unique<torch::NoGradGuard>();
+        pos = nets.position->forward(tin, tvis);
+        if (train_pos) {
+          auto dm = (pos.markers - tgm).norm(2, -1) * 100.0;  // cm
+          auto mean_w = [&](const torch::Tensor& w) { return (dm * w).sum() / w.sum().clamp_min(1.0); };
+          auto l_occ = mean_w(tocc), l_sh = mean_w(tsh), l_cl = mean_w(tcl);
+          auto l_j = (pos.joints - tgj).norm(2, -1).mean() * 100.0;
+          auto lp = l_occ + l_sh + 2.0 * l_j + o.w_vis * l_cl;
+          loss = loss + lp;
+          parts[1] = l_occ.item<double>();
+          parts[2] = l_sh.item<double>();
+          parts[3] = l_cl.item<double>();
+          parts[4] = l_j.item<double>();
+        }
+      }
+      if (train_rot) {
+        auto pm = pos.markers.detach(), pj = pos.joints.detach();
+        auto al = train::align_batch(pm, config);
+        auto six = nets.rotation->forward(train::apply_alignment(al, pm), train::apply_alignment(al, pj));
+        auto tgr = torch::from_blob(gt_r.data(), {B, J, 3, 3}, torch::kFloat);
+        auto lr_deg = train::rotation_loss(six, train::rotations_to_aligned(al, tgr)) * (180.0 / M_PI);
+        loss = loss + o.w_rot * lr_deg;
+        parts[5] = lr_deg.item<double>();
+      }
+      parts[0] = loss.item<double>();
+      opt.zero_grad();
+      loss.backward();
+      if (o.grad_clip > 0) {
+        std::vector<torch::Tensor> ps = decay;
+        ps.insert(ps.end(), no_decay.begin(), no_decay.end());
+        torch::nn::utils::clip_grad_norm_(ps, o.grad_clip);
+      }
+      opt.step();
+      for (int k = 0; k < 6; ++k) sums[k] += parts[k];
+      ++n_steps;
+      ++step;
+      samples += B;
+      session_samples += B;
+      if (bar) {
+        if (total_steps > 0) {
+          bar->advance(1);
+        } else {
+          const double e = session_elapsed();
+          const auto whole = static_cast<std::int64_t>(e) - static_cast<std::int64_t>(bar_s);
+          if (whole > 0) {
+            bar->advance(whole);
+            bar_s += static_cast<double>(whole);
+          }
+        }
+      }
+    }
+    if (n_steps == 0) break;
+    session_train_s += std::chrono::duration<double>(clock::now() - t_epoch).count();
+    ++epoch;
+    last_val = validate();
+    last_val["step"] = step;
+    const bool improved =
+        !last_val.contains("jpe_cm") || !last_val["jpe_cm"].is_number() ? false
+        : (!best_val.contains("jpe_cm") || !best_val["jpe_cm"].is_number() ||
+           last_val["jpe_cm"].get<double>() < best_val["jpe_cm"].get<double>());
+    if (improved) best_val = last_val;
+    const double seconds = prior_seconds + session_train_s;
+    const double fps = session_train_s > 0 ? session_samples / session_train_s : 0.0;
+    csv << step << ',' << epoch << ',' << csv_num(lr_now) << ',' << samples << ',' << csv_num(seconds);
+    for (int k = 0; k < 6; ++k) csv << ',' << csv_num(sums[k] / n_steps);
+    csv << ',' << csv_num(json_num(last_val, "jpe_cm")) << ',' << csv_num(json_num(last_val, "joe_deg")) << ','
+        << csv_num(json_num(last_val, "marker_occluded_cm")) << ',' << csv_num(json_num(last_val, "marker_visible_cm"))
+        << ',' << csv_num(fps) << '\n';
+    csv.flush();
+    say(fmt::format("{}epoch {} step {} lr {:.2e} loss {:.3f} (m_occ {:.2f} m_shift {:.2f} m_vis {:.2f} j {:.2f} "
+                    "rot {:.2f}) val JPE {} JOE {} occ {} | {:.1f} min, {:.0f} frames/s\n",
+                    bar ? "\n" : "", epoch, step, lr_now, sums[0] / n_steps, sums[1] / n_steps, sums[2] / n_steps,
+                    sums[3] / n_steps, sums[4] / n_steps, sums[5] / n_steps,
+                    csv_num(json_num(last_val, "jpe_cm")), csv_num(json_num(last_val, "joe_deg")),
+                    csv_num(json_num(last_val, "marker_occluded_cm")), seconds / 60.0, fps));
+    // Checkpoint (atomic files), state, model exports.
+    atomic_torch_save_module(*nets.position, ckpt_pos);
+    atomic_torch_save_module(*nets.rotation, ckpt_rot);
+    {
+      const fs::path tmp = ckpt_opt.string() + ".tmp";
+      torch::serialize::OutputArchive a;
+      opt.save(a);
+      a.save_to(tmp.string());
+      fs::rename(tmp, ckpt_opt);
+    }
+    state = Json{{"format", "openmocap-train-state"},
+                 {"stage", o.stage},
+                 {"step", step},
+                 {"samples", samples},
+                 {"seconds", seconds},
+                 {"epoch", epoch},
+                 {"val", last_val},
+                 {"best_val", best_val},
+                 {"architecture", nets.config.to_json()},
+                 {"rest_joints", rest_joints},
+                 {"command", o.command}};
+    save_json(state_path, state);
+    train::save_model(model_dir, nets, make_card(seconds));
+    if (improved) train::save_model(best_dir, nets, make_card(seconds));
+  }
+  if (bar) bar->finish();
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+
+  TrainSummary sum;
+  sum.steps = step;
+  sum.samples = samples;
+  sum.seconds = prior_seconds + session_train_s;
+  sum.frames_per_second = session_train_s > 0 ? session_samples / session_train_s : 0.0;
+  sum.val = last_val;
+  sum.best_val = best_val;
+  sum.model_dir = model_dir;
+  sum.stopped_by_budget = stopped_by_budget;
+  if (!fs::exists(model_weights_path(model_dir))) train::save_model(model_dir, nets, make_card(sum.seconds));
+  (void)t_loop;
+  return sum;
+}
+
+}  // namespace omc
