@@ -1,0 +1,189 @@
+// openmocap train / eval / solve / demo end to end on tiny data (procedural
+// bodies, the built-in walk under three take names, 30 frames): a few
+// training steps, eval JSON keys, solve writes a BVH that read_bvh loads
+// with the model's joints and the take's frames, bad inputs exit 1.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "openmocap/core/file.hpp"
+#include "openmocap/core/npz.hpp"
+#include "openmocap/io/bvh.hpp"
+#include "test_data.hpp"
+
+namespace omc {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string quote(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string cli() { return quote(test::cli_path()); }
+
+struct Fixture {
+  fs::path root, data, run, model;
+  test::CommandResult synth, train;
+};
+
+const Fixture& trained() {
+  static const Fixture f = [] {
+    Fixture x;
+    x.root = test::temp_dir("solver_cli");
+    std::string motions;
+    for (const char* n : {"walk_a", "walk_b", "walk_c"}) {
+      fs::copy_file(test::source_dir() / "assets" / "motions" / "walk.bvh", x.root / (std::string(n) + ".bvh"));
+      motions += " " + quote(x.root / (std::string(n) + ".bvh"));
+    }
+    x.data = x.root / "data";
+    x.synth = test::run_command(cli() + " synth --motions" + motions + " --out " + quote(x.data) +
+                                " --body procedural --max-frames 30 --shapes 1 --seed 2");
+    x.run = x.root / "run";
+    x.train = test::run_command("OMP_WAIT_POLICY=PASSIVE " + cli() + " train --data " + quote(x.data) + " --out " +
+                                quote(x.run) +
+                                " --width 16 --depth 1 --rot-depth 1 --heads 2 --batch 8 --epoch-steps 3 "
+                                "--epochs 2 --threads 1 --val-frames 10 --no-progress");
+    x.model = x.run / "model";
+    return x;
+  }();
+  return f;
+}
+
+fs::path test_shard(const Fixture& f) {
+  const json m = json::parse(read_file(f.data / "manifest.json"));
+  for (const auto& s : m["shards"])
+    if (s["split"] == "test") return f.data / s["file"].get<std::string>();
+  return {};
+}
+
+TEST(CliSolver, TrainWritesLogCheckpointAndModel) {
+  const auto& f = trained();
+  ASSERT_EQ(f.synth.exit_code, 0) << f.synth.output;
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  EXPECT_NE(f.train.output.find("val JPE"), std::string::npos) << f.train.output;
+  EXPECT_TRUE(fs::exists(f.run / "log.csv"));
+  EXPECT_TRUE(fs::exists(f.run / "checkpoint_position.pt"));
+  EXPECT_TRUE(fs::exists(f.run / "state.json"));
+  const json card = json::parse(read_file(f.model / "model.json"));
+  for (const char* k : {"architecture", "data", "command", "training_time_s", "metrics"})
+    EXPECT_TRUE(card.contains(k)) << k;
+  EXPECT_NE(card["command"].get<std::string>().find("train"), std::string::npos);
+  EXPECT_EQ(card["extra"]["rest_joints"].size(), 31u);
+  const std::string csv = read_file(f.run / "log.csv");
+  EXPECT_EQ(csv.rfind("step,epoch,lr,samples,seconds,loss,", 0), 0u) << csv;
+}
+
+TEST(CliSolver, EvalJsonKeysAndBuckets) {
+  const auto& f = trained();
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  const fs::path out = f.root / "eval.json";
+  auto r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) + " --json " +
+                             quote(out) + " --no-progress");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("JPE"), std::string::npos) << r.output;
+  const json j = json::parse(read_file(out));
+  for (const char* k : {"jpe_cm", "joe_deg", "marker_occluded_cm", "marker_visible_cm", "frames", "buckets"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["split"], "test");
+  EXPECT_EQ(j["frames"], 30);
+  EXPECT_TRUE(j["jpe_cm"].is_number());
+  EXPECT_EQ(j["buckets"]["sequence"].size(), 5u);
+  EXPECT_EQ(j["buckets"]["frame"].size(), 5u);
+  int seqs = 0;
+  for (const auto& b : j["buckets"]["sequence"]) seqs += b["sequences"].get<int>();
+  EXPECT_EQ(seqs, 1);
+  // Another split; a missing model is an error.
+  r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) +
+                        " --split val --json - --no-progress");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_command(cli() + " eval --model " + quote(f.root / "nothing") + " --data " + quote(f.data));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+}
+
+TEST(CliSolver, SolveShardToBvhAndData) {
+  const auto& f = trained();
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  const fs::path shard = test_shard(f);
+  ASSERT_FALSE(shard.empty());
+  const fs::path bvh = f.root / "solve" / "take.bvh";
+  auto r = test::run_command(cli() + " solve " + quote(shard) + " --model " + quote(f.model) + " --out " + quote(bvh));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const MotionFile back = read_bvh(bvh);
+  EXPECT_EQ(back.skeleton.size(), 31);
+  EXPECT_EQ(back.motion.frames, 30);
+  const json j = json::parse(read_file(f.root / "solve" / "take.json"));
+  EXPECT_EQ(j["frames"], 30);
+  EXPECT_EQ(j["joints"][0].size(), 31u);
+  EXPECT_EQ(j["markers"][0].size(), 41u);
+  EXPECT_TRUE(j.contains("metrics"));
+  // npz data instead of JSON.
+  r = test::run_command(cli() + " solve " + quote(shard) + " --model " + quote(f.model) + " --out " +
+                        quote(f.root / "solve" / "b.bvh") + " --data-out " + quote(f.root / "solve" / "b.npz"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const NpzArchive z = read_npz(f.root / "solve" / "b.npz");
+  EXPECT_EQ(z.at("J_t").shape, (std::vector<std::size_t>{30, 31, 3}));
+}
+
+TEST(CliSolver, SolveBadInputsExitOne) {
+  const auto& f = trained();
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  const fs::path out = f.root / "bad" / "x.bvh";
+  // Missing input file.
+  auto r = test::run_command(cli() + " solve " + quote(f.root / "none.npz") + " --model " + quote(f.model) +
+                             " --out " + quote(out));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  // Unsupported format.
+  r = test::run_command(cli() + " solve " + quote(f.data / "manifest.json") + " --model " + quote(f.model) +
+                        " --out " + quote(out));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  // A layout the model was not trained on: the error lists missing and extra labels.
+  {
+    NpzArchive z;
+    std::vector<float> m(5 * 3 * 3, 0.5f);
+    z["M"] = NpyArray::from_floats({5, 3, 3}, m.data());
+    z["marker_names"] = NpyArray::from_strings({3}, {"S:FOO", "S:BAR", "S:LFHD"});
+    write_npz(f.root / "foreign.npz", z);
+  }
+  r = test::run_command(cli() + " solve " + quote(f.root / "foreign.npz") + " --model " + quote(f.model) + " --out " +
+                        quote(out));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("missing"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("S:FOO"), std::string::npos) << r.output;
+  // Every frame without a marker: nothing to solve.
+  {
+    NpzArchive z = read_npz(test_shard(f));
+    auto& v = z.at("visible");
+    std::fill(v.data.begin(), v.data.end(), '\0');
+    write_npz(f.root / "empty.npz", z);
+  }
+  r = test::run_command(cli() + " solve " + quote(f.root / "empty.npz") + " --model " + quote(f.model) + " --out " +
+                        quote(out));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  // Bad training options.
+  r = test::run_command(cli() + " train --data " + quote(f.data) + " --out " + quote(f.root / "r2") +
+                        " --stage rotation --epochs 1 --no-progress");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+}
+
+TEST(CliSolver, DemoSolvesWithAModel) {
+  const auto& f = trained();
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  const fs::path out = f.root / "demo";
+  auto r = test::run_command("OPENMOCAP_DATA=" + quote(f.root / "none") + " " + cli() + " demo --model " +
+                             quote(f.model) + " --out " + quote(out));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("JPE"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("occlusion"), std::string::npos) << r.output;
+  for (const char* file : {"demo.bvh", "truth.bvh", "markers.npz", "solved.json"})
+    EXPECT_TRUE(fs::exists(out / file)) << file;
+  const MotionFile back = read_bvh(out / "demo.bvh");
+  EXPECT_EQ(back.skeleton.size(), 31);
+  EXPECT_GT(back.motion.frames, 100);
+  // Without a model the capture part still runs (exit 0) and says so.
+  r = test::run_command(cli() + " demo --model " + quote(f.root / "no-model") + " --out " + quote(f.root / "demo2"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("no model"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(f.root / "demo2" / "markers.npz"));
+}
+
+}  // namespace
+}  // namespace omc

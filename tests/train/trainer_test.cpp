@@ -1,0 +1,236 @@
+// Trainer (tiny runs on a tiny in-memory-generated dataset: log, state,
+// checkpoint resume, determinism, export that the Eigen solver loads),
+// evaluation buckets, and the take-solving helpers (label mapping, BVH
+// skeleton and motion from a solution).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "openmocap/core/assets.hpp"
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/file.hpp"
+#include "openmocap/core/json.hpp"
+#include "openmocap/dataset/synth.hpp"
+#include "openmocap/io/bvh.hpp"
+#include "openmocap/skeleton/kinematics.hpp"
+#include "openmocap/solver/take_solve.hpp"
+#include "openmocap/train/evaluation.hpp"
+#include "openmocap/train/trainer.hpp"
+#include "test_data.hpp"
+
+namespace omc {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Three takes (copies of the built-in walk under other names, so that the
+// manifest splits them into train / val / test), procedural bodies, 30 frames.
+const fs::path& tiny_dataset() {
+  static const fs::path dir = [] {
+    const fs::path root = test::temp_dir("trainer_data");
+    std::vector<fs::path> motions;
+    for (const char* name : {"walk_a", "walk_b", "walk_c"}) {
+      fs::copy_file(assets_dir() / "motions" / "walk.bvh", root / (std::string(name) + ".bvh"));
+      motions.push_back(root / (std::string(name) + ".bvh"));
+    }
+    SynthOptions o;
+    o.motions = motions;
+    o.out = root / "data";
+    o.body = BodyKind::Procedural;
+    o.max_frames = 30;
+    o.shapes = 1;
+    o.seed = 3;
+    o.progress = false;
+    o.warn = [](const std::string&) {};
+    run_synth(o);
+    return o.out;
+  }();
+  return dir;
+}
+
+TrainOptions tiny_options(const fs::path& out) {
+  TrainOptions o;
+  o.data = {tiny_dataset()};
+  o.out = out;
+  o.width = 16;
+  o.depth = 1;
+  o.rot_depth = 1;
+  o.heads = 2;
+  o.batch = 8;
+  o.epoch_steps = 3;
+  o.epochs = 2;
+  o.warmup_steps = 2;
+  o.val_frames = 10;
+  o.threads = 1;
+  o.progress = false;
+  o.seed = 7;
+  return o;
+}
+
+int csv_rows(const fs::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line))
+    if (!line.empty()) ++n;
+  return n;
+}
+
+TEST(Evaluation, OcclusionBuckets) {
+  // More than half of the frames over 20 % -> the 20 % group.
+  EXPECT_EQ(sequence_bucket({0.25, 0.3, 0.21, 0.0}), 4);
+  // Exactly half is not more than half.
+  EXPECT_EQ(sequence_bucket({0.25, 0.3, 0.0, 0.0}), 0);
+  EXPECT_EQ(sequence_bucket({0.12, 0.12, 0.3, 0.0}), 2);
+  EXPECT_EQ(sequence_bucket({0.06, 0.06, 0.06}), 1);
+  EXPECT_EQ(sequence_bucket({}), 0);
+  EXPECT_EQ(frame_bucket(0.0), 0);
+  EXPECT_EQ(frame_bucket(0.049), 0);
+  EXPECT_EQ(frame_bucket(0.05), 1);
+  EXPECT_EQ(frame_bucket(0.17), 3);
+  EXPECT_EQ(frame_bucket(1.0), 4);
+  EXPECT_EQ(sequence_bucket_names().size(), 5u);
+}
+
+TEST(Trainer, LogStateExportResumeAndDeterminism) {
+  const fs::path a = test::temp_dir("trainer_a"), b = test::temp_dir("trainer_b");
+  const TrainSummary s = run_training(tiny_options(a));
+  EXPECT_EQ(s.steps, 6);
+  EXPECT_EQ(s.samples, 48);
+  EXPECT_EQ(csv_rows(a / "log.csv"), 3);  // header + 2 epochs
+  const Json state = load_json(a / "state.json");
+  EXPECT_EQ(state["step"], 6);
+  EXPECT_TRUE(state["val"].contains("jpe_cm"));
+  // The export loads in the Eigen solver; the card says how it was made.
+  const SolverModel m = SolverModel::load(a / "model");
+  EXPECT_EQ(m.num_markers(), 41);
+  EXPECT_EQ(m.num_joints(), 31);
+  EXPECT_EQ(m.config().width, 16);
+  EXPECT_EQ(model_rest_joints(m).size(), 31u);
+  EXPECT_TRUE(m.card().metrics.contains("val"));
+  EXPECT_EQ(m.card().extra["steps"], 6);
+  EXPECT_EQ(m.card().data["train_shards"], 1);
+
+  // Same seed, same data, one thread: the same weights.
+  run_training(tiny_options(b));
+  const NpzArchive wa = read_npz(a / "model" / "model.npz"), wb = read_npz(b / "model" / "model.npz");
+  ASSERT_EQ(wa.size(), wb.size());
+  for (const auto& [k, v] : wa) EXPECT_EQ(v.data, wb.at(k).data) << k;
+
+  // Resume: one more epoch continues the step count and appends to the log.
+  TrainOptions r = tiny_options(a);
+  r.resume = true;
+  r.epochs = 1;
+  const TrainSummary s2 = run_training(r);
+  EXPECT_EQ(s2.steps, 9);
+  EXPECT_EQ(csv_rows(a / "log.csv"), 4);
+  EXPECT_GE(s2.seconds, s.seconds);
+
+  // The rotation stage from the position weights of an exported model.
+  TrainOptions rot = tiny_options(test::temp_dir("trainer_rot"));
+  rot.stage = "rotation";
+  rot.epochs = 1;
+  EXPECT_THROW(run_training(rot), Error);  // needs --init or --resume
+  rot.init = a / "model";
+  const TrainSummary s3 = run_training(rot);
+  EXPECT_EQ(s3.steps, 3);
+  // The position net stayed frozen.
+  const NpzArchive w0 = read_npz(a / "model" / "model.npz"), w1 = read_npz(rot.out / "model" / "model.npz");
+  EXPECT_EQ(w0.at("position.joint_head.weight").data, w1.at("position.joint_head.weight").data);
+  EXPECT_NE(w0.at("rotation.head.weight").data, w1.at("rotation.head.weight").data);
+}
+
+TEST(Trainer, BadOptions) {
+  TrainOptions o = tiny_options(test::temp_dir("trainer_bad"));
+  o.stage = "nonsense";
+  EXPECT_THROW(run_training(o), Error);
+  o = tiny_options(test::temp_dir("trainer_bad2"));
+  o.epochs = 0;
+  o.time_budget_min = 0;
+  EXPECT_THROW(run_training(o), Error);
+  o = tiny_options(test::temp_dir("trainer_bad3"));
+  o.data = {test::temp_dir("no_manifest")};
+  EXPECT_THROW(run_training(o), Error);
+}
+
+TEST(TakeSolve, LabelMapping) {
+  EXPECT_EQ(strip_subject_prefix("Subject:LFHD"), "LFHD");
+  EXPECT_EQ(strip_subject_prefix(" a:b:RTOE "), "RTOE");
+  EXPECT_EQ(strip_subject_prefix("C7"), "C7");
+  const std::vector<std::string> model = {"LFHD", "RFHD", "C7", "T10"};
+  const LabelMap m = map_labels({"Bob:rfhd", "Bob:LFHD", "Bob:T10", "Bob:EXTRA"}, model);
+  EXPECT_EQ(m.input_of_model, (std::vector<int>{1, 0, -1, 2}));
+  EXPECT_EQ(m.missing, (std::vector<std::string>{"C7"}));
+  EXPECT_EQ(m.extra, (std::vector<std::string>{"Bob:EXTRA"}));
+  EXPECT_EQ(m.matched(), 3);
+}
+
+TEST(TakeSolve, TakeFromSequenceMissingAndForeignLayouts) {
+  SolverConfig c;
+  c.layout = "toy";
+  c.marker_names = {"A", "B", "C", "D"};
+  MarkerSequence seq;
+  seq.labels = {"S:A", "S:B", "S:D", "S:X"};
+  seq.frames = 2;
+  seq.fps = 100;
+  seq.positions.assign(8, Eigen::Vector3f(1, 2, 3));
+  seq.visible = {1, 1, 1, 1, 1, 0, 1, 1};
+  seq.positions[2] = Eigen::Vector3f(NAN, 0, 0);  // a NaN never reaches the network
+  Take t = take_from_sequence(seq, c, "toy.c3d");
+  EXPECT_EQ(t.frames, 2);
+  EXPECT_EQ(t.visible, (std::vector<std::uint8_t>{1, 1, 0, 0, 1, 0, 0, 1}));
+  EXPECT_EQ(t.labels.missing, (std::vector<std::string>{"C"}));
+  for (size_t i = 0; i < t.visible.size(); ++i)
+    if (t.visible[i]) EXPECT_TRUE(t.positions[i].allFinite());
+  // Too few of the model's markers: an error listing missing and extra labels.
+  seq.labels = {"S:P", "S:Q", "S:A", "S:R"};
+  try {
+    take_from_sequence(seq, c, "foreign.c3d");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("missing B, C, D"), std::string::npos) << w;
+    EXPECT_NE(w.find("extra S:P, S:Q, S:R"), std::string::npos) << w;
+  }
+}
+
+TEST(TakeSolve, SolveShardWritesConsistentBvh) {
+  const fs::path out = test::temp_dir("trainer_solve");
+  run_training(tiny_options(out));
+  const SolverModel m = SolverModel::load(out / "model");
+  ShardReader r(tiny_dataset());
+  const auto test_idx = r.split("test");
+  ASSERT_FALSE(test_idx.empty());
+  const fs::path shard = r.dir() / r.entries()[test_idx[0]].file;
+  Take take = read_take(shard, m.config());
+  EXPECT_EQ(take.frames, 30);
+  EXPECT_EQ(take.gt_joints.size(), 30u * 31u);
+  // Frame 4 loses every marker: flagged, and the motion repeats frame 3.
+  for (int k = 0; k < take.markers; ++k) take.visible[4 * take.markers + k] = 0;
+  const TakeSolution s = solve_take(m, take, 7);
+  EXPECT_EQ(s.invalid_frames, 1);
+  EXPECT_EQ(s.valid[4], 0);
+  const Skeleton sk = solved_skeleton(m, s);
+  const Motion mo = solved_motion(sk, s);
+  EXPECT_EQ(mo.frames, 30);
+  for (int j = 0; j < sk.size(); ++j)
+    EXPECT_TRUE(mo.rotation(4, j).isApprox(mo.rotation(3, j), 1e-12)) << j;
+  // FK of the local rotations reproduces the solved world rotations.
+  const Pose p = forward_kinematics(sk, mo, 10);
+  for (int j = 0; j < sk.size(); ++j)
+    EXPECT_LT(p.rotations[j].angularDistance(s.joint_rotations[10 * 31 + j]), 1e-6) << j;
+  EXPECT_TRUE(p.positions[0].isApprox(s.joint_positions[10 * 31], 1e-9));
+  // JSON and npz data.
+  const Json j = solution_json(m, take, s);
+  EXPECT_EQ(j["frames"], 30);
+  EXPECT_EQ(j["flagged_frames"], Json::array({4}));
+  EXPECT_EQ(j["joints"].size(), 30u);
+  EXPECT_TRUE(j.contains("metrics"));
+  const NpzArchive z = solution_npz(m, take, s);
+  EXPECT_EQ(z.at("J_R").shape, (std::vector<std::size_t>{30, 31, 3, 3}));
+  EXPECT_EQ(z.at("M_filled").shape, (std::vector<std::size_t>{30, 41, 3}));
+}
+
+}  // namespace
+}  // namespace omc
