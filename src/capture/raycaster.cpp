@@ -1,4 +1,5 @@
 #include "openmocap/capture/raycaster.hpp"
+#include "raycaster_detail.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +9,14 @@
 namespace omc {
 
 namespace detail {
-std::unique_ptr<Raycaster> make_bruteforce_raycaster();
-std::unique_ptr<Raycaster> make_embree_raycaster();  // nullptr without Embree
+void validate_mesh(int n_vertices, const std::array<int, 3>* triangles, int n_triangles) {
+  if (n_vertices < 0 || n_triangles < 0) throw Error("ray caster: negative mesh size");
+  for (int i = 0; i < n_triangles; ++i)
+    for (int c = 0; c < 3; ++c)
+      if (triangles[i][c] < 0 || triangles[i][c] >= n_vertices)
+        throw Error("ray caster: triangle " + std::to_string(i) + " has vertex " +
+                    std::to_string(triangles[i][c]) + " out of range");
+}
 }  // namespace detail
 
 const char* to_string(RaycasterKind kind) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "openmocap/capture/raycaster.hpp"
+#include "raycaster_detail.hpp"
 #include "openmocap/core/error.hpp"
 
 namespace omc {
@@ -19,12 +20,7 @@ class BruteForceRaycaster final : public Raycaster {
 
   void set_mesh(const Vec3f* vertices, int n_vertices, const std::array<int, 3>* triangles,
                 int n_triangles) override {
-    if (n_vertices < 0 || n_triangles < 0) throw Error("ray caster: negative mesh size");
-    for (int i = 0; i < n_triangles; ++i)
-      for (int c = 0; c < 3; ++c)
-        if (triangles[i][c] < 0 || triangles[i][c] >= n_vertices)
-          throw Error("ray caster: triangle " + std::to_string(i) + " has vertex " +
-                      std::to_string(triangles[i][c]) + " out of range");
+    detail::validate_mesh(n_vertices, triangles, n_triangles);
     n_vertices_ = n_vertices;
     n_triangles_ = n_triangles;
     tris_.assign(triangles, triangles + n_triangles);

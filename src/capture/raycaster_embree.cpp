@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "openmocap/capture/raycaster.hpp"
+#include "raycaster_detail.hpp"
 
 #ifdef OPENMOCAP_HAVE_EMBREE
 #include <embree3/rtcore.h>
@@ -62,12 +63,7 @@ class EmbreeRaycaster final : public Raycaster {
 
   void set_mesh(const Vec3f* vertices, int n_vertices, const std::array<int, 3>* triangles,
                 int n_triangles) override {
-    if (n_vertices < 0 || n_triangles < 0) throw Error("ray caster: negative mesh size");
-    for (int i = 0; i < n_triangles; ++i)
-      for (int c = 0; c < 3; ++c)
-        if (triangles[i][c] < 0 || triangles[i][c] >= n_vertices)
-          throw Error("ray caster: triangle " + std::to_string(i) + " has vertex " +
-                      std::to_string(triangles[i][c]) + " out of range");
+    detail::validate_mesh(n_vertices, triangles, n_triangles);
     release();
     RTCDevice dev = device_.get();
     scene_ = rtcNewScene(dev);
