@@ -16,7 +16,9 @@ endif()
 option(OPENMOCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OPENMOCAP_BUILD_BENCH "Build the benchmarks under bench/" ON)
 option(OPENMOCAP_FUZZ "Build libFuzzer targets under fuzz/ (needs clang)" OFF)
-option(OPENMOCAP_NATIVE "Compile with -march=native" OFF)
+# On by default: the Eigen inference path is 3x faster with the host's AVX2/AVX-512
+# (docs/RESULTS.md "Solver speed"); the project is built where it runs.
+option(OPENMOCAP_NATIVE "Compile with -march=native" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
