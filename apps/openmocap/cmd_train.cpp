@@ -74,7 +74,7 @@ Runner register_train(CLI::App& app) {
   sub->add_option("--epoch-steps", o.epoch_steps, "Steps per epoch (validation, log row, checkpoint)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--epochs", o.epochs, "Epochs (0: until --time-budget)")->check(CLI::NonNegativeNumber);
-  sub->add_option("--time-budget", o.time_budget_min, "Minutes; stop gracefully, validate and save")
+  sub->add_option("--time-budget", o.time_budget_min, "Minutes of wall time for the whole command (loading included); stop gracefully, validate, save")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--lr", o.lr, "Peak learning rate (AdamW)")->check(CLI::PositiveNumber);
   sub->add_option("--weight-decay", o.weight_decay, "AdamW weight decay (matrices only)");

@@ -58,9 +58,17 @@ void check_shard_matches_model(const Shard& shard, const SolverConfig& c, const 
                                            shard.joint_names.size(), c.joint_names.size()));
 }
 
-std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames_in,
-                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
-                                   std::int64_t* skipped, int batch) {
+namespace {
+
+/// Per-joint sums: position error (cm) and rotation error (deg).
+struct PerJoint {
+  std::vector<double> pos, rot;
+  std::int64_t frames = 0;
+};
+
+std::int64_t eval_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames_in,
+                         MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                         std::int64_t* skipped, int batch, PerJoint* pj) {
   const int K = s.markers, J = s.joints;
   std::vector<int> frames = frames_in;
   if (frames.empty())
@@ -106,6 +114,15 @@ std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, con
         mg[k] = Vec3(s.M[q * 3], s.M[q * 3 + 1], s.M[q * 3 + 2]);
       }
       const std::uint8_t* v = &s.visible[static_cast<size_t>(f) * K];
+      if (pj) {
+        pj->pos.resize(J, 0.0);
+        pj->rot.resize(J, 0.0);
+        for (int j = 0; j < J; ++j) {
+          pj->pos[j] += 100.0 * (o.joints[j] - jg[j]).norm();
+          pj->rot[j] += rotation_error_deg(rp[j], rg[j]);
+        }
+        ++pj->frames;
+      }
       all.add_frame(o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
       if (frame_buckets) {
         int hidden = 0;
@@ -117,6 +134,14 @@ std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, con
     }
   }
   return added;
+}
+
+}  // namespace
+
+std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped, int batch) {
+  return eval_frames(model, s, frames, all, frame_buckets, skipped, batch, nullptr);
 }
 
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
@@ -148,6 +173,7 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
   std::vector<MetricsAccumulator> seq(nb, MetricsAccumulator(c.parents)), frm(nb, MetricsAccumulator(c.parents));
   std::vector<int> seq_count(nb, 0);
   std::int64_t skipped = 0, samples = 0, hidden = 0;
+  PerJoint pj;
   Json per_shard = Json::array();
   ProgressOptions po;
   po.label = "eval";
@@ -168,7 +194,7 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
     const int b = sequence_bucket(occ);
     MetricsAccumulator one(c.parents);
     std::int64_t sk = 0;
-    evaluate_shard_frames(model, s, frames, one, &frm, &sk, options.batch);
+    eval_frames(model, s, frames, one, &frm, &sk, options.batch, &pj);
     skipped += sk;
     all.merge(one);
     seq[b].merge(one);
@@ -208,6 +234,14 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
                                  "more than t of their markers occluded; frame: the frame's occluded fraction"},
                         {"sequence", sb},
                         {"frame", fb}};
+  Json joints = Json::array();
+  const auto non_leaf = non_leaf_joints(c.parents);
+  for (int j = 0; j < c.num_joints() && pj.frames > 0; ++j)
+    joints.push_back(Json{{"joint", c.joint_names[j]},
+                          {"leaf", !non_leaf[j]},
+                          {"jpe_cm", pj.pos[j] / static_cast<double>(pj.frames)},
+                          {"rotation_error_deg", pj.rot[j] / static_cast<double>(pj.frames)}});
+  out["per_joint"] = joints;
   out["per_shard"] = per_shard;
   return out;
 }
