@@ -52,7 +52,8 @@ struct EvalOptions {
 /// marker_occluded_cm, marker_visible_cm, frames, skipped_frames, shards,
 /// occluded_fraction, split, seconds, frames_per_second, buckets
 /// {"sequence": [{name, sequences, frames, jpe_cm, ...}], "frame": [...]},
-/// per_shard [{file, split, bucket, occluded_fraction, frames, jpe_cm, ...}].
+/// per_joint [{joint, leaf, jpe_cm, rotation_error_deg}], per_shard [{file, split,
+/// bucket, occluded_fraction, frames, jpe_cm, ...}].
 /// Throws omc::Error when the split has no shard.
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options);
