@@ -322,7 +322,9 @@ Json solution_json(const SolverModel& model, const Take& take, const TakeSolutio
   const auto& c = model.config();
   const int J = s.joints, K = s.markers;
   Json joints = Json::array(), rots = Json::array(), markers = Json::array(), valid = Json::array(),
-       flagged = Json::array();
+       flagged = Json::array(), input = Json::array();
+  const bool have_input = take.frames == s.frames && take.markers == K &&
+                          take.positions.size() == static_cast<size_t>(s.frames) * K;
   for (int f = 0; f < s.frames; ++f) {
     Json jf = Json::array(), rf = Json::array(), mf = Json::array();
     for (int j = 0; j < J; ++j) {
@@ -334,6 +336,18 @@ Json solution_json(const SolverModel& model, const Take& take, const TakeSolutio
     for (int k = 0; k < K; ++k) {
       const Vec3& p = s.marker_positions[static_cast<size_t>(f) * K + k];
       mf.push_back({r6(p.x()), r6(p.y()), r6(p.z())});
+    }
+    if (have_input) {
+      Json inf = Json::array();
+      for (int k = 0; k < K; ++k) {
+        const size_t i = static_cast<size_t>(f) * K + k;
+        const Vec3f& p = take.positions[i];
+        if (take.visible[i])
+          inf.push_back({r6(p.x()), r6(p.y()), r6(p.z())});
+        else
+          inf.push_back(nullptr);
+      }
+      input.push_back(std::move(inf));
     }
     joints.push_back(std::move(jf));
     rots.push_back(std::move(rf));
@@ -361,6 +375,7 @@ Json solution_json(const SolverModel& model, const Take& take, const TakeSolutio
   j["joints"] = std::move(joints);
   j["rotations"] = std::move(rots);
   j["markers"] = std::move(markers);
+  if (have_input) j["input_markers"] = std::move(input);
   j["seconds"] = s.seconds;
   const Json m = solution_metrics(model, take, s);
   if (!m.empty()) j["metrics"] = m;

@@ -227,6 +227,15 @@ TEST(TakeSolve, SolveShardWritesConsistentBvh) {
   EXPECT_EQ(j["flagged_frames"], Json::array({4}));
   EXPECT_EQ(j["joints"].size(), 30u);
   EXPECT_TRUE(j.contains("metrics"));
+  // The input as it came in: null exactly where the marker was missing.
+  ASSERT_EQ(j["input_markers"].size(), 30u);
+  for (int f = 0; f < 30; ++f)
+    for (int k = 0; k < take.markers; ++k) {
+      const size_t i = static_cast<size_t>(f) * take.markers + k;
+      const Json& v = j["input_markers"][f][k];
+      ASSERT_EQ(v.is_null(), take.visible[i] == 0) << f << " " << k;
+      if (!v.is_null()) EXPECT_NEAR(v[0].get<double>(), take.positions[i].x(), 1e-5);
+    }
   const NpzArchive z = solution_npz(m, take, s);
   EXPECT_EQ(z.at("J_R").shape, (std::vector<std::size_t>{30, 31, 3, 3}));
   EXPECT_EQ(z.at("M_filled").shape, (std::vector<std::size_t>{30, 41, 3}));

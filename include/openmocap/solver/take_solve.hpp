@@ -107,7 +107,8 @@ Json solution_metrics(const SolverModel& model, const Take& take, const TakeSolu
 
 /// JSON data: format, source, model, fps, frames, joint_names, parents,
 /// marker_names, joints [F][J][3], rotations [F][J][4] (w, x, y, z, world),
-/// markers [F][K][3], valid [F], num_visible [F], flagged_frames (invalid),
+/// markers [F][K][3] (filled and corrected), input_markers [F][K][3] (the input,
+/// null where missing), valid [F], num_visible [F], flagged_frames (invalid),
 /// labels {missing, extra}, input_visible_fraction, metrics (when ground truth).
 Json solution_json(const SolverModel& model, const Take& take, const TakeSolution& solution);
 /// npz data: J_t (F,J,3), J_R (F,J,3,3), J_quat (F,J,4), M_filled (F,K,3),
