@@ -82,6 +82,17 @@ if(Torch_FOUND)
 else()
   message(STATUS "libtorch not found: training is disabled")
 endif()
+# Baselines (issue 5): Ceres IK and neighbour fill need no libtorch; the
+# learned baselines (denoiser, ablations) come with the train module.
+find_package(Ceres 2 REQUIRED)
+omc_add_module(baselines DEPS omc_solver omc_skeleton omc_markers omc_io Ceres::ceres)
+if(TARGET omc_train)
+  target_link_libraries(omc_baselines PUBLIC omc_train)
+endif()
+# Real-take workflow (exports, QA report, viewer page) and live streaming:
+# the runtime path, no simulator and no Embree.
+omc_add_module(take DEPS omc_solver omc_io omc_markers omc_skeleton)
+omc_add_module(stream DEPS omc_solver omc_markers omc_core)
 
 add_subdirectory(apps/openmocap)
 
