@@ -17,5 +17,9 @@ Runner register_layouts(CLI::App& app);
 Runner register_train(CLI::App& app);
 Runner register_eval(CLI::App& app);
 Runner register_solve(CLI::App& app);
+Runner register_view(CLI::App& app);         // cmd_view.cpp (viewer page)
+Runner register_serve(CLI::App& app);        // cmd_serve.cpp (live UDP solving)
+Runner register_stream_client(CLI::App& app);  // cmd_stream_client.cpp (client / load generator)
+Runner register_ik(CLI::App& app);           // cmd_ik.cpp (Ceres IK baseline)
 
 }  // namespace omc::cli

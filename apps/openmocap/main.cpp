@@ -30,6 +30,10 @@ int main(int argc, char** argv) {
   add(&omc::cli::register_train);
   add(&omc::cli::register_eval);
   add(&omc::cli::register_solve);
+  add(&omc::cli::register_view);
+  add(&omc::cli::register_serve);
+  add(&omc::cli::register_stream_client);
+  add(&omc::cli::register_ik);
 
   try {
     app.parse(argc, argv);
