@@ -8,7 +8,7 @@ file(GLOB _fuzz CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp")
 foreach(src ${_fuzz})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE omc_body omc_io omc_markers omc_skeleton omc_core)
+  target_link_libraries(${name} PRIVATE omc_stream omc_body omc_io omc_markers omc_skeleton omc_core)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
 # `fuzzers` builds only the fuzz targets (not the CLI or the libraries' users).

@@ -19,6 +19,8 @@ seed_files() {  # target -> shared files that seed its corpus
     fuzz_bvh) ls "$data"/motions/cmu/*.bvh 2>/dev/null | head -2 ;;
     fuzz_asf_amc) ls "$data"/motions/cmu-asfamc/*.asf 2>/dev/null | head -3 ;;
     fuzz_obj) ;;
+    fuzz_trc) ;;  # seeds: fuzz/seeds/fuzz_trc/
+    fuzz_stream_decoder) ;;  # seeds: fuzz/seeds/fuzz_stream_decoder/
     fuzz_npz) ls "$data"/openmocap-official/*.npz 2>/dev/null ;;
     fuzz_makehuman_target) ls "$data"/body/makehuman/targets/breast/*.target.gz 2>/dev/null | head -1 ;;
   esac
