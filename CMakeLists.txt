@@ -58,6 +58,7 @@ set(OPENMOCAP_DEFAULT_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 set(OPENMOCAP_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 
 include(cmake/OpenMoCapModule.cmake)
+include(cmake/Viewer.cmake)
 
 # Modules, lowest first (ARCHITECTURE.md "Modules, lowest first").
 omc_add_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt ZLIB::ZLIB TBB::tbb Threads::Threads)

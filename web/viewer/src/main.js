@@ -1,0 +1,294 @@
+// OpenMoCap take viewer: the solved skeleton and the markers of one take,
+// from the data block that `openmocap view` inlines into a self-contained
+// page. Works from file:// with no network (everything is in the page).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { Category, classifyFrame, loadTake, takeBounds } from './data.js';
+import { buildUi, COLORS } from './ui.js';
+
+const MARKER_RADIUS = 0.013; // m: a 14 mm marker, drawn a little larger to be seen
+const JOINT_RADIUS = 0.018;
+const BONE_RADIUS = 0.009;
+
+function showError(message) {
+  const div = document.createElement('div');
+  div.id = 'omc-error';
+  div.textContent = `OpenMoCap viewer: ${message}`;
+  div.style.cssText = 'position:fixed;top:40%;left:0;right:0;text-align:center;color:#ff8a80;font:16px sans-serif';
+  document.body.appendChild(div);
+  window.omcViewer = { error: message, frames: 0, frame: () => -1, playing: () => false };
+}
+
+function cameraGlyph(position, lookAt) {
+  // A small pyramid whose apex is the camera centre, opening towards look_at.
+  const p = new THREE.Vector3(...position), t = new THREE.Vector3(...lookAt);
+  const fwd = t.clone().sub(p);
+  if (fwd.lengthSq() < 1e-12) fwd.set(0, 1, 0);
+  fwd.normalize();
+  let side = new THREE.Vector3().crossVectors(fwd, new THREE.Vector3(0, 0, 1));
+  if (side.lengthSq() < 1e-8) side.set(1, 0, 0);
+  side.normalize();
+  const up = new THREE.Vector3().crossVectors(side, fwd).normalize();
+  const depth = 0.25, half = 0.14;
+  const c = p.clone().addScaledVector(fwd, depth);
+  const corners = [[1, 1], [-1, 1], [-1, -1], [1, -1]].map(([a, b]) =>
+    c.clone().addScaledVector(side, a * half).addScaledVector(up, b * half * 0.75));
+  const pts = [];
+  for (let i = 0; i < 4; i++) {
+    pts.push(p, corners[i], corners[i], corners[(i + 1) % 4]);
+  }
+  pts.push(c.clone().addScaledVector(up, half * 0.75), c.clone().addScaledVector(up, half * 1.2)); // "up" tick
+  const g = new THREE.BufferGeometry().setFromPoints(pts);
+  const lines = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: COLORS.camera }));
+  const ray = new THREE.BufferGeometry().setFromPoints([p, t]);
+  const rayLine = new THREE.Line(ray, new THREE.LineDashedMaterial({
+    color: COLORS.camera, dashSize: 0.1, gapSize: 0.1, transparent: true, opacity: 0.35 }));
+  rayLine.computeLineDistances();
+  const group = new THREE.Group();
+  group.add(lines, rayLine);
+  return group;
+}
+
+function validVec(a) {
+  return Array.isArray(a) && a.length === 3 && a.every(Number.isFinite);
+}
+
+function main() {
+  const el = document.getElementById('omc-data');
+  let take;
+  try {
+    take = loadTake(JSON.parse(el ? el.textContent : 'null'));
+  } catch (e) {
+    showError(e.message);
+    return;
+  }
+  const F = take.frames, J = take.J, K = take.K;
+  document.title = take.title;
+
+  THREE.Object3D.DEFAULT_UP.set(0, 0, 1); // the project's world is Z up
+  let renderer;
+  try {
+    renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  } catch (e) {
+    showError('WebGL is not available in this browser');
+    return;
+  }
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+  renderer.setClearColor(COLORS.background);
+  const ui = buildUi(take);
+  ui.viewport.appendChild(renderer.domElement);
+  renderer.domElement.id = 'omc-canvas';
+
+  const scene = new THREE.Scene();
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x303040, 1.6));
+  const sun = new THREE.DirectionalLight(0xffffff, 1.4);
+  sun.position.set(3, -4, 6);
+  scene.add(sun);
+
+  const { lo, hi } = takeBounds(take);
+  const center = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
+  const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1);
+  const floorZ = Math.min(0, lo[2]);
+
+  // Floor grid in the XY plane (GridHelper is built in XZ), 0.5 m cells.
+  let extent = Math.max(hi[0] - lo[0], hi[1] - lo[1]) + 2;
+  for (const c of take.cameras) {
+    if (validVec(c.position)) extent = Math.max(extent, 2 * Math.abs(c.position[0] - center.x) + 1, 2 * Math.abs(c.position[1] - center.y) + 1);
+  }
+  const gridSize = Math.ceil(extent / 2) * 2;
+  const grid = new THREE.GridHelper(gridSize, gridSize * 2, 0x56607a, 0x2f3547);
+  grid.rotation.x = Math.PI / 2;
+  grid.position.set(Math.round(center.x), Math.round(center.y), floorZ);
+  scene.add(grid);
+  const axes = new THREE.AxesHelper(0.5);
+  axes.position.set(0, 0, floorZ + 0.001);
+  scene.add(axes);
+
+  for (const c of take.cameras) {
+    if (validVec(c.position) && validVec(c.look_at)) scene.add(cameraGlyph(c.position, c.look_at));
+  }
+
+  // Markers: one instanced sphere per drawn point (a shifted marker draws two).
+  const sphere = new THREE.SphereGeometry(1, 16, 12);
+  const markerMesh = new THREE.InstancedMesh(sphere, new THREE.MeshLambertMaterial(), Math.max(1, 2 * K));
+  markerMesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+  markerMesh.count = 0;
+  markerMesh.frustumCulled = false;
+  scene.add(markerMesh);
+  const jointMesh = new THREE.InstancedMesh(sphere, new THREE.MeshLambertMaterial({ color: COLORS.joint }), J);
+  jointMesh.frustumCulled = false;
+  scene.add(jointMesh);
+  const bones = [];
+  for (let j = 0; j < J; j++) if (take.parents[j] >= 0 && take.parents[j] < J) bones.push([take.parents[j], j]);
+  const cylinder = new THREE.CylinderGeometry(1, 1, 1, 8, 1);
+  const boneMesh = new THREE.InstancedMesh(cylinder, new THREE.MeshLambertMaterial({ color: COLORS.bone }), Math.max(1, bones.length));
+  boneMesh.frustumCulled = false;
+  scene.add(boneMesh);
+  const linkGeom = new THREE.BufferGeometry();
+  linkGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(Math.max(1, K) * 6), 3));
+  const linkLines = new THREE.LineSegments(linkGeom, new THREE.LineBasicMaterial({ color: COLORS.shifted }));
+  linkLines.frustumCulled = false;
+  scene.add(linkLines);
+
+  const camera = new THREE.PerspectiveCamera(40, 1, 0.02, 500);
+  camera.up.set(0, 0, 1);
+  camera.position.set(center.x + 0.9 * size, center.y - 1.6 * size, center.z + 0.7 * size);
+  const controls = new OrbitControls(camera, renderer.domElement);
+  controls.target.copy(center);
+  controls.enableDamping = true;
+  controls.update();
+
+  const m4 = new THREE.Matrix4(), q = new THREE.Quaternion(), s3 = new THREE.Vector3(), p3 = new THREE.Vector3();
+  const yAxis = new THREE.Vector3(0, 1, 0), dir = new THREE.Vector3();
+  const color = new THREE.Color();
+  const catColor = [COLORS.visible, COLORS.filled, COLORS.shifted, COLORS.corrected, COLORS.solved];
+  const points = [], links = [];
+  let threshold = take.shiftThreshold;
+  let shown = -1, counts = { visible: 0, filled: 0, shifted: 0, solved: 0 };
+  let lastRoot = null;
+
+  function joint(f, j, out) {
+    const o = (f * J + j) * 3;
+    return out.set(take.joints[o], take.joints[o + 1], take.joints[o + 2]);
+  }
+
+  function showFrame(f) {
+    shown = f;
+    counts = classifyFrame(take, f, threshold, points, links);
+    for (let i = 0; i < points.length; i++) {
+      const pt = points[i];
+      m4.makeScale(MARKER_RADIUS, MARKER_RADIUS, MARKER_RADIUS).setPosition(pt.x, pt.y, pt.z);
+      markerMesh.setMatrixAt(i, m4);
+      markerMesh.setColorAt(i, color.setHex(catColor[pt.cat]));
+    }
+    markerMesh.count = points.length;
+    markerMesh.instanceMatrix.needsUpdate = true;
+    if (markerMesh.instanceColor) markerMesh.instanceColor.needsUpdate = true;
+    const lp = linkGeom.attributes.position;
+    lp.array.set(links);
+    lp.needsUpdate = true;
+    linkGeom.setDrawRange(0, links.length / 3);
+
+    const solved = take.valid[f] !== 0;
+    let nj = 0;
+    if (solved) {
+      for (let j = 0; j < J; j++) {
+        joint(f, j, p3);
+        if (!Number.isFinite(p3.x + p3.y + p3.z)) continue;
+        m4.makeScale(JOINT_RADIUS, JOINT_RADIUS, JOINT_RADIUS).setPosition(p3);
+        jointMesh.setMatrixAt(nj++, m4);
+      }
+    }
+    jointMesh.count = nj;
+    jointMesh.instanceMatrix.needsUpdate = true;
+    let nb = 0;
+    if (solved) {
+      const a = new THREE.Vector3(), b = new THREE.Vector3();
+      for (const [pj, cj] of bones) {
+        joint(f, pj, a);
+        joint(f, cj, b);
+        dir.subVectors(b, a);
+        const len = dir.length();
+        if (!Number.isFinite(len) || len < 1e-6) continue;
+        q.setFromUnitVectors(yAxis, dir.divideScalar(len));
+        s3.set(BONE_RADIUS, len, BONE_RADIUS);
+        p3.addVectors(a, b).multiplyScalar(0.5);
+        m4.compose(p3, q, s3);
+        boneMesh.setMatrixAt(nb++, m4);
+      }
+    }
+    boneMesh.count = nb;
+    boneMesh.instanceMatrix.needsUpdate = true;
+
+    if (ui.follow.checked && solved) {
+      const root = joint(f, 0, new THREE.Vector3());
+      if (lastRoot && Number.isFinite(root.x + root.y + root.z)) {
+        const d = root.clone().sub(lastRoot);
+        d.z = 0;
+        camera.position.add(d);
+        controls.target.add(d);
+      }
+      if (Number.isFinite(root.x + root.y + root.z)) lastRoot = root;
+    } else {
+      lastRoot = null;
+    }
+    ui.setFrame(f, counts, solved);
+  }
+
+  // Playback: a cursor in frames, advanced by wall-clock time at the take's fps.
+  let playing = true, cursor = 0, speed = 1, last = performance.now();
+  const setPlaying = (p) => { playing = p; ui.setPlaying(p); last = performance.now(); };
+  const seek = (f) => { cursor = Math.max(0, Math.min(F - 1, f)); showFrame(Math.floor(cursor)); };
+  ui.onPlay(() => setPlaying(!playing));
+  ui.onSeek((f) => seek(f));
+  ui.onSpeed((v) => { speed = v; });
+  ui.onThreshold((m) => { threshold = m; showFrame(shown); });
+  window.addEventListener('keydown', (e) => {
+    if (e.target && e.target.tagName === 'INPUT' && e.target.type !== 'range') return;
+    if (e.code === 'Space') { setPlaying(!playing); e.preventDefault(); }
+    else if (e.code === 'ArrowRight') { setPlaying(false); seek(Math.floor(cursor) + 1); }
+    else if (e.code === 'ArrowLeft') { setPlaying(false); seek(Math.floor(cursor) - 1); }
+    else if (e.code === 'Home') seek(0);
+  });
+
+  // Marker names on hover.
+  const raycaster = new THREE.Raycaster();
+  const ndc = new THREE.Vector2();
+  renderer.domElement.addEventListener('pointermove', (e) => {
+    const r = renderer.domElement.getBoundingClientRect();
+    ndc.set(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1);
+    raycaster.setFromCamera(ndc, camera);
+    const hit = raycaster.intersectObject(markerMesh, false)[0];
+    if (hit && hit.instanceId !== undefined && points[hit.instanceId]) {
+      const pt = points[hit.instanceId];
+      ui.tooltip(e.clientX, e.clientY, pt, take.markerNames[pt.k]);
+    } else {
+      ui.tooltip(null);
+    }
+  });
+
+  function resize() {
+    const w = ui.viewport.clientWidth || window.innerWidth, h = ui.viewport.clientHeight || window.innerHeight;
+    renderer.setSize(w, h, false);
+    renderer.domElement.style.width = `${w}px`;
+    renderer.domElement.style.height = `${h}px`;
+    camera.aspect = w / Math.max(1, h);
+    camera.updateProjectionMatrix();
+  }
+  window.addEventListener('resize', resize);
+  resize();
+  showFrame(0);
+
+  function tick(now) {
+    // Clamped so that a tab coming back from the background does not jump.
+    const dt = Math.min(0.5, Math.max(0, (now - last) / 1000));
+    last = now;
+    if (playing && F > 1) {
+      cursor += dt * take.fps * speed;
+      if (cursor >= F) cursor %= F;
+    }
+    const f = Math.floor(cursor);
+    if (f !== shown) showFrame(f);
+    controls.update();
+    renderer.render(scene, camera);
+    requestAnimationFrame(tick);
+  }
+  requestAnimationFrame((t) => { last = t; tick(t); });
+
+  // A tiny hook for the browser test and for scripting from the console.
+  window.omcViewer = {
+    frames: F,
+    fps: take.fps,
+    frame: () => shown,
+    playing: () => playing,
+    play: () => setPlaying(true),
+    pause: () => setPlaying(false),
+    setFrame: (f) => seek(f),
+    counts: () => ({ ...counts }),
+    threshold: () => threshold,
+    categories: Category,
+  };
+}
+
+if (document.readyState === 'loading') document.addEventListener('DOMContentLoaded', main);
+else main();
