@@ -159,7 +159,7 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
   rep.frames = total;
   std::vector<std::uint64_t> sent_at(static_cast<std::size_t>(total), 0);  // 0 = not sent
   std::atomic<std::int64_t> labels_sent{0}, labels_requests{0};
-  std::atomic<bool> done{false};
+  std::atomic<bool> done{false}, got_stats{false};
   std::mutex send_mutex;  // the receive thread answers LABELS_REQUEST too
   auto send_packet = [&](const std::vector<std::uint8_t>& p) {
     std::lock_guard lock(send_mutex);
@@ -209,6 +209,7 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
         rep.model_matched = mi->matched;
       } else if (const auto* st = std::get_if<Stats>(&msg)) {
         rep.server_stats = *st;
+        got_stats = true;
       }
     }
   });
@@ -284,7 +285,10 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
     std::vector<std::uint8_t> req;
     encode(StatsRequest{session}, req);
     send_packet(req);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // The server answers in arrival order, so its STATS come after every
+    // RESULT it will send: wait for them (a bounded time: it may be gone).
+    const auto stats_deadline = Clock::now() + std::chrono::seconds(2);
+    while (!got_stats.load() && Clock::now() < stats_deadline) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     stop_receiver();
     rep.labels_sent = labels_sent;
     rep.labels_requests = labels_requests;
