@@ -12,6 +12,9 @@
 #include "openmocap/core/assets.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/io/c3d.hpp"
+#include "openmocap/io/sfu_text.hpp"
+#include "openmocap/io/trc.hpp"
+#include "openmocap/core/file.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
 #include "openmocap/solver/metrics.hpp"
 
@@ -22,18 +25,6 @@ namespace fs = std::filesystem;
 fs::path default_model_dir() {
   if (const char* env = std::getenv("OPENMOCAP_MODEL"); env && *env) return env;
   return (assets_dir() / ".." / "models" / "default").lexically_normal();
-}
-
-std::string strip_subject_prefix(std::string_view label) {
-  std::string s(label);
-  const auto colon = s.rfind(':');
-  if (colon != std::string::npos) s = s.substr(colon + 1);
-  const auto a = s.find_first_not_of(" \t\r\n"), b = s.find_last_not_of(" \t\r\n");
-  return a == std::string::npos ? std::string() : s.substr(a, b - a + 1);
-}
-
-int LabelMap::matched() const {
-  return static_cast<int>(std::count_if(input_of_model.begin(), input_of_model.end(), [](int i) { return i >= 0; }));
 }
 
 namespace {
@@ -48,42 +39,56 @@ std::string join(const std::vector<std::string>& v) {
 }
 }  // namespace
 
-LabelMap map_labels(const std::vector<std::string>& input, const std::vector<std::string>& model) {
-  LabelMap m;
-  const int K = static_cast<int>(model.size()), N = static_cast<int>(input.size());
-  m.input_of_model.assign(K, -1);
-  std::vector<std::string> stripped(N);
-  for (int i = 0; i < N; ++i) stripped[i] = strip_subject_prefix(input[i]);
-  std::vector<bool> used(N, false);
-  for (int pass = 0; pass < 2; ++pass)
-    for (int k = 0; k < K; ++k) {
-      if (m.input_of_model[k] >= 0) continue;
-      for (int i = 0; i < N; ++i) {
-        if (used[i]) continue;
-        const bool hit = pass == 0 ? stripped[i] == model[k] : lower(stripped[i]) == lower(model[k]);
-        if (hit) {
-          m.input_of_model[k] = i;
-          used[i] = true;
-          break;
-        }
-      }
-    }
-  for (int k = 0; k < K; ++k)
-    if (m.input_of_model[k] < 0) m.missing.push_back(model[k]);
-  for (int i = 0; i < N; ++i)
-    if (!used[i]) m.extra.push_back(input[i]);
-  return m;
-}
-
 namespace {
 
-void check_mapping(const LabelMap& m, const SolverConfig& c, const std::string& source,
-                   const TakeReadOptions& options) {
+void check_mapping(const LabelMap& m, const std::vector<std::string>& labels, const SolverConfig& c,
+                   const std::string& source, const TakeReadOptions& options) {
   const int K = c.num_markers();
+  if (options.check_layout && !options.label_map) {
+    const auto fits = fit_builtin_layouts(labels);
+    if (!fits.empty() && fits[0].layout != c.layout && fits[0].matched > m.matched())
+      throw Error::in_file(source, fmt::format("no model for layout {}: the take's labels fit {} ({} of {} markers) "
+                                               "better than the model's layout {} ({} of {}); pass --model with a {} "
+                                               "model, or --label-map to map the labels onto {}",
+                                               fits[0].layout, fits[0].layout, fits[0].matched, fits[0].size,
+                                               c.layout, m.matched(), K, fits[0].layout, c.layout));
+  }
   if (m.matched() < std::max(1, static_cast<int>(std::ceil(options.min_matched_fraction * K))))
     throw Error::in_file(source, fmt::format("the take's markers do not fit the model's layout {} ({} of {} model "
                                              "markers found): missing {}; extra {}",
                                              c.layout, m.matched(), K, join(m.missing), join(m.extra)));
+}
+
+// The Units field of a TRC header (line 3 under the "Units" of line 2):
+// what read_trc converted from; "m" when it cannot be found.
+std::string trc_units(const fs::path& path) {
+  const std::string text = read_file(path);
+  std::vector<std::string> lines;
+  size_t a = 0;
+  while (lines.size() < 3 && a < text.size()) {
+    size_t b = text.find('\n', a);
+    if (b == std::string::npos) b = text.size();
+    lines.push_back(text.substr(a, b - a));
+    a = b + 1;
+  }
+  if (lines.size() < 3) return "m";
+  auto split = [](const std::string& l) {
+    std::vector<std::string> v;
+    size_t p = 0;
+    while (true) {
+      size_t q = l.find('\t', p);
+      std::string f = l.substr(p, q == std::string::npos ? std::string::npos : q - p);
+      while (!f.empty() && (f.back() == '\r' || f.back() == ' ')) f.pop_back();
+      v.push_back(f);
+      if (q == std::string::npos) break;
+      p = q + 1;
+    }
+    return v;
+  };
+  const auto keys = split(lines[1]), vals = split(lines[2]);
+  for (size_t i = 0; i < keys.size() && i < vals.size(); ++i)
+    if (keys[i] == "Units") return lower(vals[i]);
+  return "m";
 }
 
 }  // namespace
@@ -96,8 +101,16 @@ Take take_from_sequence(const MarkerSequence& seq, const SolverConfig& c, const 
   t.fps = seq.fps > 0 ? seq.fps : 120.0;
   t.frames = seq.frames;
   t.markers = c.num_markers();
-  t.labels = map_labels(seq.labels, c.marker_names);
-  check_mapping(t.labels, c, source, options);
+  t.up_axis = seq.up_axis;
+  t.input_labels = seq.labels;
+  if (options.label_map && options.label_map->layout != c.layout)
+    throw Error::in_file(options.label_map->source, fmt::format("label map is for layout {}, the model's layout is {}",
+                                                                options.label_map->layout, c.layout));
+  LabelMapOptions lo;
+  lo.file = options.label_map;
+  lo.source = source;
+  t.labels = map_labels(seq.labels, c.marker_names, lo);
+  check_mapping(t.labels, seq.labels, c, source, options);
   const int K = t.markers, N = seq.marker_count();
   t.positions.assign(static_cast<size_t>(t.frames) * K, Vec3f::Constant(NAN));
   t.visible.assign(static_cast<size_t>(t.frames) * K, 0);
@@ -119,13 +132,30 @@ Take read_take(const fs::path& path, const SolverConfig& c, const TakeReadOption
   if (!fs::exists(path)) throw Error::in_file(path.string(), "input not found");
   std::string ext = lower(path.extension().string());
   if (ext == ".c3d") {
-    MarkerSequence seq = read_c3d_markers(path);
+    const C3dFile file = read_c3d(path);
+    MarkerSequence seq = to_marker_sequence(file);
     Take t = take_from_sequence(seq, c, path.string(), options);
     t.format = "c3d";
+    t.units = file.point_units.empty() ? std::string("mm") : lower(file.point_units);
+    return t;
+  }
+  if (ext == ".trc") {
+    MarkerSequence seq = read_trc(path);
+    Take t = take_from_sequence(seq, c, path.string(), options);
+    t.format = "trc";
+    t.units = trc_units(path);
+    return t;
+  }
+  if (ext == ".txt") {
+    MarkerSequence seq = read_sfu_text(path);
+    Take t = take_from_sequence(seq, c, path.string(), options);
+    t.format = "sfu";
+    t.units = "mm";
     return t;
   }
   if (ext != ".npz")
-    throw Error::in_file(path.string(), "solve: unsupported input (expected an .npz shard / marker npz or a .c3d take)");
+    throw Error::in_file(path.string(), "solve: unsupported input (expected an .npz shard / marker npz, a .c3d or "
+                                        ".trc take, or an SFU .txt export)");
   const NpzArchive z = read_npz(path);
   const std::string key = z.count("M1") ? "M1" : (z.count("M") ? "M" : "");
   if (key.empty()) throw Error::in_file(path.string(), "npz has no marker array (key M1 or M)");

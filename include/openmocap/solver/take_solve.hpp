@@ -15,6 +15,7 @@
 #include "openmocap/core/npz.hpp"
 #include "openmocap/core/types.hpp"
 #include "openmocap/io/marker_sequence.hpp"
+#include "openmocap/markers/label_map.hpp"
 #include "openmocap/skeleton/motion.hpp"
 #include "openmocap/skeleton/skeleton.hpp"
 #include "openmocap/solver/solver_model.hpp"
@@ -25,18 +26,8 @@ namespace omc {
 /// assets_dir()/../models/default.
 std::filesystem::path default_model_dir();
 
-/// "Subject:LFHD" -> "LFHD" (everything up to the last ':'), spaces trimmed.
-std::string strip_subject_prefix(std::string_view label);
-
-/// Input labels -> model markers. A label matches a model marker by name
-/// after strip_subject_prefix, exactly, else case-insensitively.
-struct LabelMap {
-  std::vector<int> input_of_model;   ///< K: input index or -1 (missing)
-  std::vector<std::string> missing;  ///< model markers with no input label
-  std::vector<std::string> extra;    ///< input labels that are no model marker
-  int matched() const;
-};
-LabelMap map_labels(const std::vector<std::string>& input_labels, const std::vector<std::string>& model_names);
+// Label mapping (strip_subject_prefix, LabelMap, map_labels) lives in the
+// markers module: markers/label_map.hpp.
 
 struct TakeReadOptions {
   /// At least this fraction of the model's markers must be found among the
@@ -44,17 +35,26 @@ struct TakeReadOptions {
   /// (omc::Error listing the missing and the extra labels). Missing markers
   /// of an accepted take count as occluded in every frame.
   double min_matched_fraction = 0.5;
+  /// A user label map (--label-map); its layout must be the model's.
+  const LabelMapFile* label_map = nullptr;
+  /// Refuse a take whose labels fit another shipped layout better than the
+  /// model's ("no model for layout sfu53"): a partial match would solve it
+  /// with the wrong marker set. Off when a label map is given.
+  bool check_layout = true;
 };
 
 /// A take in the model's marker order.
 struct Take {
   std::string source;   ///< the input path
-  std::string format;   ///< "npz" or "c3d"
+  std::string format;   ///< "npz", "c3d", "trc" or "sfu"
+  std::string units = "m";      ///< unit the reader took the file's numbers to be in (now metres)
+  std::string up_axis = "unknown";  ///< up axis the file states (the reader may have rotated it to Z)
   double fps = 120.0;
   int frames = 0, markers = 0;
   std::vector<Vec3f> positions;        ///< frames * markers, NaN where missing
   std::vector<std::uint8_t> visible;   ///< frames * markers, 0 missing (or non-finite)
   LabelMap labels;
+  std::vector<std::string> input_labels;  ///< the file's labels (indices of labels.input_of_model)
   /// Ground truth when the input is a dataset shard with J_t / J_R / M of
   /// the model's joints and markers (else empty).
   std::vector<Vec3> gt_joints;     ///< frames * J
@@ -68,7 +68,8 @@ Take take_from_sequence(const MarkerSequence& seq, const SolverConfig& config, c
 /// .npz: keys M1 (occluded = 0,0,0) or M, with optional visible (F,K) and
 /// marker_names (K; without it K must equal the model's and the order is
 /// assumed the model's), fps; a dataset shard's J_t, J_R become ground truth.
-/// .c3d: read_c3d_markers (metres, Z up). Throws omc::Error naming the file.
+/// .c3d: read_c3d_markers (metres, axes as stored); .txt: SFU text
+/// (read_sfu_text: metres, Z up); .trc: read_trc. Throws omc::Error naming the file.
 Take read_take(const std::filesystem::path& path, const SolverConfig& config, const TakeReadOptions& options = {});
 
 struct TakeSolution {
