@@ -43,6 +43,7 @@ Runner register_serve(CLI::App& app) {
   sub->add_option("--json", json_out, "Write the final summary as JSON");
   return [] {
     namespace fs = std::filesystem;
+    (void)stream::Endpoint::parse(o.bind);  // a typo fails before the model loads
     const fs::path dir = model.empty() ? default_model_dir() : fs::path(model);
     if (!fs::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "serve: no solver model here (model.json + model.npz); pass --model");

@@ -9,6 +9,7 @@
 #include "openmocap/core/json.hpp"
 #include "openmocap/solver/take_solve.hpp"
 #include "openmocap/stream/client.hpp"
+#include "openmocap/stream/udp.hpp"
 
 namespace omc::cli {
 
@@ -41,10 +42,12 @@ Runner register_stream_client(CLI::App& app) {
   sub->add_flag("--verbose", verbose, "Progress lines on stderr");
   return [] {
     namespace fs = std::filesystem;
+    (void)stream::Endpoint::parse(o.target);  // a typo fails before the model loads
     const fs::path dir = model.empty() ? default_model_dir() : fs::path(model);
     if (!fs::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "stream-client: no solver model here (model.json + model.npz); pass --model");
-    const SolverConfig config = SolverModel::load(dir).config();
+    // The layout only: the card has names and rest markers, no weights needed.
+    const SolverConfig config = ModelCard::from_json(load_json(model_card_path(dir)), model_card_path(dir).string()).config;
     o.encoding = encoding == "all" ? stream::PositionEncoding::all_markers : stream::PositionEncoding::visible_only;
     if (verbose) o.log = &std::cerr;
     const stream::FrameSource src =

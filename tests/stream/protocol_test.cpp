@@ -279,3 +279,40 @@ TEST(StreamProtocol, EncoderRefusesWhatTheDecoderWouldReject) {
 
 }  // namespace
 }  // namespace omc::stream
+
+// The fuzzer's seeds (fuzz/seeds/fuzz_stream_decoder) are datagrams of this
+// encoder; they must keep decoding. OMC_WRITE_STREAM_SEEDS=1 rewrites them.
+#include <cstdlib>
+#include <fstream>
+
+#include "openmocap/core/file.hpp"
+#include "test_data.hpp"
+
+namespace omc::stream {
+namespace {
+
+TEST(StreamProtocol, FuzzSeedsAreValidDatagrams) {
+  const auto dir = test::source_dir() / "fuzz" / "seeds" / "fuzz_stream_decoder";
+  const std::vector<std::pair<std::string, Message>> seeds = {
+      {"labels.bin", sample_labels()},
+      {"frame_visible.bin", sample_frame(PositionEncoding::visible_only, 41)},
+      {"result.bin", sample_result()},
+  };
+  if (const char* w = std::getenv("OMC_WRITE_STREAM_SEEDS"); w && std::string(w) == "1") {
+    std::filesystem::create_directories(dir);
+    for (const auto& [name, m] : seeds) {
+      const auto p = bytes_of(m);
+      write_file_atomic(dir / name, std::string_view(reinterpret_cast<const char*>(p.data()), p.size()));
+    }
+  }
+  for (const auto& [name, m] : seeds) {
+    ASSERT_TRUE(std::filesystem::exists(dir / name)) << dir / name;
+    const std::string s = read_file(dir / name);
+    EXPECT_EQ(std::vector<std::uint8_t>(s.begin(), s.end()), bytes_of(m)) << name;
+    Message back;
+    EXPECT_EQ(decode(std::span(reinterpret_cast<const std::uint8_t*>(s.data()), s.size()), back), DecodeError::ok);
+  }
+}
+
+}  // namespace
+}  // namespace omc::stream

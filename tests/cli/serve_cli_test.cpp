@@ -1,0 +1,111 @@
+// openmocap serve + stream-client as subprocesses on loopback: the client's
+// figures and the server's summary agree frame for frame, and bad options
+// give one clear error.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "openmocap/core/file.hpp"
+#include "openmocap/core/npz.hpp"
+#include "test_data.hpp"
+
+namespace omc {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string quote(const fs::path& p) { return "'" + p.string() + "'"; }
+
+// serve on an ephemeral port in the background (it ends itself after 1.5 s
+// without datagrams), the client at `client_args`, then both JSON reports.
+test::CommandResult serve_and_stream(const fs::path& dir, const std::string& serve_args,
+                                     const std::string& client_args) {
+  const std::string cli = quote(test::cli_path());
+  const std::string script =
+      cli + " serve --bind 127.0.0.1:0 --idle-exit 1.5 --duration 20 --json " + quote(dir / "serve.json") + " " +
+      serve_args + " > " + quote(dir / "serve.out") + " 2> " + quote(dir / "serve.err") +
+      " & pid=$!\n"
+      "for i in $(seq 100); do grep -q listening " + quote(dir / "serve.err") +
+      " && break; sleep 0.1; done\n"
+      "port=$(grep -o 'listening on 127.0.0.1:[0-9]*' " + quote(dir / "serve.err") +
+      " | cut -d: -f2)\n"
+      "[ -n \"$port\" ] || { cat " + quote(dir / "serve.err") + "; kill $pid; exit 3; }\n" + cli +
+      " stream-client --target 127.0.0.1:$port --json " + quote(dir / "client.json") + " " + client_args +
+      "\nrc=$?\nwait $pid\nsrc=$?\ncat " + quote(dir / "serve.out") + "\nexit $((rc + src))\n";
+  write_file_atomic(dir / "run.sh", script);
+  return test::run_command("bash " + quote(dir / "run.sh"));
+}
+
+TEST(CliServe, ClientAndServerAccountForEveryFrame) {
+  auto dir = test::temp_dir("cli_serve");
+  auto r = serve_and_stream(dir, "--mode batch", "--rate 240 --duration 1 --reorder 0.05 --label-prefix Sub:");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("serve summary"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("end-to-end latency"), std::string::npos) << r.output;
+  const json c = json::parse(read_file(dir / "client.json"));
+  const json s = json::parse(read_file(dir / "serve.json"));
+  EXPECT_EQ(c["frames"], 240);
+  EXPECT_EQ(c["sent"], 240);
+  EXPECT_EQ(c["model_matched"], 41);
+  const auto& sc = s["counters"];
+  EXPECT_EQ(sc["solved"].get<int>() + sc["late"].get<int>(), 240);
+  EXPECT_EQ(c["results"], sc["solved"]);
+  EXPECT_EQ(c["lost"], sc["late"]);
+  EXPECT_EQ(sc["malformed"], 0);
+  EXPECT_EQ(sc["duplicate"], 0);
+  EXPECT_GT(c["e2e_latency"]["p50_ms"].get<double>(), 0.0);
+  EXPECT_GE(c["e2e_latency"]["p99_ms"].get<double>(), c["e2e_latency"]["p50_ms"].get<double>());
+  EXPECT_EQ(s["latency"]["count"], sc["solved"]);
+}
+
+// A 40-frame marker npz (M1, marker_names with a subject prefix, fps) of the
+// default model's rest markers drifting upwards, marker 3 always hidden.
+fs::path write_take(const fs::path& dir) {
+  const json card = json::parse(read_file(test::source_dir() / "models" / "default" / "model.json"));
+  const auto names = card["architecture"]["marker_names"].get<std::vector<std::string>>();
+  const auto rest = card["architecture"]["rest_markers"];
+  const std::size_t F = 40, K = names.size();
+  std::vector<float> m1(F * K * 3, 0.0f);
+  for (std::size_t f = 0; f < F; ++f)
+    for (std::size_t k = 0; k < K; ++k)
+      if (k != 3)
+        for (int c = 0; c < 3; ++c)
+          m1[(f * K + k) * 3 + c] = rest[k][c].get<float>() + (c == 2 ? 1.0f + 0.002f * f : 0.0f);
+  std::vector<std::string> prefixed;
+  for (const auto& n : names) prefixed.push_back("Daniel:" + n);
+  NpzArchive z;
+  z["M1"] = NpyArray::from_floats({F, K, 3}, m1.data());
+  z["marker_names"] = NpyArray::from_strings({K}, prefixed);
+  z["fps"] = NpyArray::scalar(120.0f);
+  const fs::path path = dir / "take.npz";
+  write_npz(path, z);
+  return path;
+}
+
+TEST(CliServe, LoopsATakeFile) {
+  auto dir = test::temp_dir("cli_serve_take");
+  const fs::path take = write_take(dir);
+  auto r = serve_and_stream(dir, "--max-frames 100", "--rate 300 --frames 100 --encoding all --take " + quote(take));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json c = json::parse(read_file(dir / "client.json"));
+  const json s = json::parse(read_file(dir / "serve.json"));
+  EXPECT_EQ(c["sent"], 100);
+  EXPECT_EQ(c["results"], 100);
+  EXPECT_EQ(c["valid_results"], 100);
+  EXPECT_EQ(c["lost"], 0);
+  EXPECT_EQ(s["counters"]["solved"], 100);
+  EXPECT_EQ(c["source"], take.string());
+}
+
+TEST(CliServe, BadAddressIsOneClearError) {
+  auto r = test::run_command(quote(test::cli_path()) + " stream-client --target nonsense --duration 0.1");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("expected host:port"), std::string::npos) << r.output;
+  r = test::run_command(quote(test::cli_path()) + " serve --bind 127.0.0.1:99999");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("port"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace omc
