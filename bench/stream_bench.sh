@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Live-solving benchmark on loopback: `openmocap serve` in the background and
+# `openmocap stream-client` at each rate, for each solve mode; prints a
+# markdown table (sustained results/s, end-to-end and server latency
+# percentiles, lost/late) and keeps the JSON reports.
+# The background training process (if any) is paused (SIGSTOP by pid) for
+# the measurement and ALWAYS resumed on exit (trap).
+# Usage: bench/stream_bench.sh [SECONDS=10] [RATES="120 240 360"] [MODES="single batch"]
+# Env: OMC=path/to/openmocap (default build/bin/openmocap), OUT=dir (default /tmp/omc-stream-bench)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${1:-10}"
+rates="${2:-120 240 360}"
+modes="${3:-single batch}"
+omc="${OMC:-build/bin/openmocap}"
+out="${OUT:-/tmp/omc-stream-bench}"
+mkdir -p "$out"
+
+train_pids="$(pgrep -f "openmocap train" || true)"
+resume() {
+  if [ -n "$train_pids" ]; then kill -CONT $train_pids 2>/dev/null || true; fi
+  if [ -n "${serve_pid:-}" ]; then kill "$serve_pid" 2>/dev/null || true; fi
+}
+trap resume EXIT INT TERM
+if [ -n "$train_pids" ]; then kill -STOP $train_pids; echo "paused training: $train_pids" >&2; fi
+sleep 1
+echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+
+for mode in $modes; do
+  for rate in $rates; do
+    tag="${mode}_${rate}"
+    "$omc" serve --bind 127.0.0.1:0 --mode "$mode" --idle-exit 1.5 --stats-interval 0 \
+      --json "$out/serve_$tag.json" > "$out/serve_$tag.out" 2> "$out/serve_$tag.err" &
+    serve_pid=$!
+    for i in $(seq 100); do grep -q listening "$out/serve_$tag.err" && break; sleep 0.1; done
+    port="$(grep -o 'listening on 127.0.0.1:[0-9]*' "$out/serve_$tag.err" | cut -d: -f2)"
+    "$omc" stream-client --target "127.0.0.1:$port" --rate "$rate" --duration "$seconds" \
+      --json "$out/client_$tag.json" > "$out/client_$tag.out"
+    wait "$serve_pid"
+    serve_pid=""
+  done
+done
+echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+
+python3 - "$out" "$rates" "$modes" <<'PY'
+import json, sys
+out, rates, modes = sys.argv[1], sys.argv[2].split(), sys.argv[3].split()
+print("| mode | rate Hz | sent | results/s | e2e p50 | p90 | p99 | max (ms) | server p50 | p99 (ms) | lost | late | mean batch |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+for mode in modes:
+    for rate in rates:
+        c = json.load(open(f"{out}/client_{mode}_{rate}.json"))
+        s = json.load(open(f"{out}/serve_{mode}_{rate}.json"))
+        e, sv = c["e2e_latency"], c["server_latency"]
+        print(f"| {mode} | {rate} | {c['sent']} | {c['results_per_s']:.1f} | {e['p50_ms']:.2f} | {e['p90_ms']:.2f} | "
+              f"{e['p99_ms']:.2f} | {e['max_ms']:.2f} | {sv['p50_ms']:.2f} | {sv['p99_ms']:.2f} | {c['lost']} | "
+              f"{c['late_results']} | {s['mean_batch']:.2f} |")
+PY
