@@ -16,6 +16,7 @@
 #include "openmocap/io/motion_file.hpp"
 #include "openmocap/io/obj.hpp"
 #include "openmocap/io/sfu_text.hpp"
+#include "openmocap/io/trc.hpp"
 #include "openmocap/markers/marker_layout.hpp"
 
 namespace omc::cli {
@@ -79,6 +80,32 @@ Json describe_c3d(const fs::path& path) {
   j["analog_rate"] = c3d.analog_rate;
   j["events"] = c3d.events.size();
   if (!c3d.warnings.empty()) j["warnings"] = c3d.warnings;
+  return j;
+}
+
+// TRC: the marker summary plus the units the file is written in (positions
+// are reported in metres like every marker file).
+Json describe_trc(const fs::path& path) {
+  Json j = describe_markers(read_trc(path));
+  j["format"] = "trc";
+  j["marker_count"] = j["markers"].size();
+  j["gap_fraction"] = j["missing_fraction"];
+  const std::string text = read_file(path);
+  const auto lines = split_lines(text);
+  auto split_tabs = [](std::string_view l) {
+    std::vector<std::string> v;
+    std::size_t s = 0;
+    for (std::size_t t; (t = l.find('\t', s)) != std::string_view::npos; s = t + 1) v.emplace_back(l.substr(s, t - s));
+    v.emplace_back(l.substr(s));
+    for (auto& x : v)
+      while (!x.empty() && (x.back() == '\r' || x.back() == ' ')) x.pop_back();
+    return v;
+  };
+  if (lines.size() > 2) {
+    const auto keys = split_tabs(lines[1]), values = split_tabs(lines[2]);
+    for (std::size_t i = 0; i < keys.size() && i < values.size(); ++i)
+      if (lower(keys[i]) == "units") j["units"] = values[i];
+  }
   return j;
 }
 
@@ -203,6 +230,7 @@ Json describe_text(const fs::path& path) {
     }
     return {{"format", "qtm-labels"}, {"markers", names}};
   }
+  if (!lines.empty() && lines[0].rfind("PathFileType", 0) == 0) return describe_trc(path);
   for (size_t i = 0; i < std::min<size_t>(lines.size(), 5); ++i)
     if (lines[i].rfind("Frames\t", 0) == 0) return describe_markers(read_sfu_text(path));
   Json j;
@@ -227,6 +255,7 @@ Json describe(const fs::path& path) {
   const std::string ext = kind_extension(path);
   if (ext == ".bvh" || ext == ".amc" || ext == ".asf") return describe_motion(path);
   if (ext == ".c3d") return describe_c3d(path);
+  if (ext == ".trc") return describe_trc(path);
   if (ext == ".npz") return describe_npz(path);
   if (ext == ".obj") return describe_obj(path);
   if (ext == ".target") return describe_target(path);
