@@ -109,3 +109,24 @@ TEST(CliServe, BadAddressIsOneClearError) {
 
 }  // namespace
 }  // namespace omc
+
+namespace omc {
+namespace {
+
+TEST(CliServe, SigtermAndSigintStopWithTheSummary) {
+  for (const char* sig : {"INT", "TERM"}) {
+    auto dir = test::temp_dir("cli_serve_sig");
+    const std::string script = quote(test::cli_path()) + " serve --bind 127.0.0.1:0 > " + quote(dir / "out") +
+                               " 2> " + quote(dir / "err") + " & pid=$!\n" +
+                               "for i in $(seq 100); do grep -q listening " + quote(dir / "err") +
+                               " && break; sleep 0.1; done\nkill -" + sig + " $pid\nwait $pid\nrc=$?\ncat " +
+                               quote(dir / "out") + "\nexit $rc\n";
+    write_file_atomic(dir / "run.sh", script);
+    auto r = test::run_command("bash " + quote(dir / "run.sh"));
+    EXPECT_EQ(r.exit_code, 0) << sig << ": " << r.output;
+    EXPECT_NE(r.output.find("serve summary"), std::string::npos) << sig << ": " << r.output;
+  }
+}
+
+}  // namespace
+}  // namespace omc
