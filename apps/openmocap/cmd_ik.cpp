@@ -1,13 +1,193 @@
-// PLACEHOLDER: the owner of this command replaces this file.
+// openmocap ik: the optimisation baseline (Ceres). Calibrates the subject
+// (from ground truth, from the take's first frames, or the model's mean
+// template), solves every frame by IK, writes a BVH; on a shard with ground
+// truth prints JPE / JOE (solver/metrics.hpp, as `openmocap eval`) and the
+// neighbour fill's marker error on the occluded markers.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+
 #include "commands.hpp"
+#include "openmocap/baselines/calibration.hpp"
+#include "openmocap/baselines/ik_solver.hpp"
+#include "openmocap/baselines/neighbour_fill.hpp"
+#include "openmocap/baselines/subject.hpp"
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/json.hpp"
+#include "openmocap/io/bvh.hpp"
+#include "openmocap/solver/metrics.hpp"
+#include "openmocap/solver/model_config.hpp"
+#include "openmocap/solver/take_solve.hpp"
 
 namespace omc::cli {
+namespace {
+
+void truncate(Take& t, int frames) {
+  if (frames <= 0 || frames >= t.frames) return;
+  const size_t F = static_cast<size_t>(frames), K = static_cast<size_t>(t.markers);
+  t.positions.resize(F * K);
+  t.visible.resize(F * K);
+  if (!t.gt_joints.empty()) {
+    const size_t J = t.gt_joints.size() / static_cast<size_t>(t.frames);
+    t.gt_joints.resize(F * J);
+    t.gt_rotations.resize(F * J);
+  }
+  if (!t.gt_markers.empty()) t.gt_markers.resize(F * K);
+  t.frames = frames;
+}
+
+double r4(double v) { return std::isfinite(v) ? std::round(v * 1e4) / 1e4 : v; }
+
+}  // namespace
 
 Runner register_ik(CLI::App& app) {
-  auto* sub = app.add_subcommand("ik", "(not yet available)");
-  sub->group("");
-  return [] { throw Error("ik: not implemented yet"); return 1; };
+  auto* sub = app.add_subcommand("ik", "Optimisation baseline: calibrate the subject, solve every frame by IK (Ceres)");
+  static std::string input, model, out, json_out, calibrate = "markers", loss = "huber";
+  static int calib_frames = 240, calib_solve_frames = 40, frames = 0, max_iterations = 50, gap = 30;
+  static double smooth = 0.0, robust_mm = 10.0, prior = 0.002;
+  sub->add_option("input", input, "Take: .npz (dataset shard or markers) or .c3d")->required();
+  sub->add_option("--model", model, "Model folder whose card gives names, layout and the template subject "
+                                    "(default models/default)");
+  sub->add_option("--out", out, "Output BVH file")->required();
+  sub->add_option("--json", json_out, "Write the result JSON here ('-' for stdout)");
+  sub->add_option("--calibrate", calibrate,
+                  "Subject calibration: gt (the shard's J_t/J_R/M), markers (the first --calib-frames frames), "
+                  "template (the model's mean body, no calibration)")
+      ->check(CLI::IsMember({"gt", "markers", "template"}));
+  sub->add_option("--calib-frames", calib_frames, "Calibration segment: the first N frames (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--calib-solve-frames", calib_solve_frames, "Markers calibration: frames in the joint problem")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--frames", frames, "Solve only the first N frames (0: all)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--smooth", smooth, "Temporal smoothness weight (m per rad; 0: off)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--pose-prior", prior, "Rest-pose prior weight on weakly seen joints (m per rad)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--loss", loss, "Robust loss: huber, cauchy or squared")
+      ->check(CLI::IsMember({"huber", "cauchy", "squared"}));
+  sub->add_option("--robust-mm", robust_mm, "Robust loss scale, millimetres")->check(CLI::PositiveNumber);
+  sub->add_option("--max-iterations", max_iterations, "LM iterations per frame")->check(CLI::PositiveNumber);
+  sub->add_option("--fill-gap", gap, "Neighbour fill (reported with ground truth): longest interpolated gap, frames")
+      ->check(CLI::NonNegativeNumber);
+  return [] {
+    namespace fs = std::filesystem;
+    const fs::path dir = model.empty() ? default_model_dir() : fs::path(model);
+    if (!fs::exists(model_card_path(dir)))
+      throw Error::in_file(dir.string(), "ik: no model card here (model.json): pass --model");
+    const ModelCard card = ModelCard::from_json(load_json(model_card_path(dir)), model_card_path(dir).string());
+    Take take = read_take(input, card.config);
+    truncate(take, frames);
+    if (take.frames == 0) throw Error::in_file(input, "ik: the take has no frame");
+    const SubjectModel tmpl = subject_from_model_card(dir);
+
+    SubjectModel subject = tmpl;
+    double calib_seconds = 0;
+    if (calibrate != "template") {
+      CalibrationOptions co;
+      co.source = calibrate == "gt" ? CalibrationOptions::Source::GroundTruth : CalibrationOptions::Source::Markers;
+      co.frames = calib_frames;
+      co.solve_frames = calib_solve_frames;
+      if (co.source == CalibrationOptions::Source::GroundTruth && take.gt_joints.empty())
+        throw Error::in_file(input, "ik: --calibrate gt needs a dataset shard with J_t, J_R and M");
+      const auto t0 = std::chrono::steady_clock::now();
+      subject = calibrate_subject(tmpl, take, co);
+      calib_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+
+    IkOptions io;
+    io.loss = loss == "cauchy" ? IkOptions::Loss::Cauchy : loss == "squared" ? IkOptions::Loss::Squared
+                                                                             : IkOptions::Loss::Huber;
+    io.robust_scale_m = robust_mm / 1000.0;
+    io.smoothness_weight = smooth;
+    io.pose_prior_weight = prior;
+    io.max_iterations = max_iterations;
+    const IkSolver ik(subject, io);
+    const int F = take.frames, K = take.markers, J = subject.joints();
+    std::vector<Vec3> pos(static_cast<size_t>(F) * K);
+    for (size_t i = 0; i < pos.size(); ++i) pos[i] = take.positions[i].cast<double>();
+    const IkSolution sol = ik.solve(F, pos, take.visible);
+    Motion motion = sol.motion;
+    motion.fps = take.fps;
+    write_bvh(out, subject.skeleton, motion);
+
+    Json r{{"input", input},
+           {"model", dir.string()},
+           {"frames", F},
+           {"calibration", Json{{"mode", calibrate}, {"seconds", r4(calib_seconds)}, {"report", subject.report}}},
+           {"solve_seconds", r4(sol.seconds)},
+           {"frames_per_second", r4(sol.seconds > 0 ? F / sol.seconds : 0.0)},
+           {"flagged_frames", sol.flagged_frames},
+           {"bone_lengths", Json::object()}};
+    for (int j = 1; j < J; ++j) r["bone_lengths"][subject.skeleton.name(j)] = r4(subject.skeleton.offset(j).norm());
+    double mean_iter = 0, mean_cost = 0;
+    for (int f = 0; f < F; ++f) {
+      mean_iter += sol.iterations[f];
+      mean_cost += sol.cost[f];
+    }
+    r["mean_iterations"] = r4(mean_iter / F);
+    r["mean_cost"] = mean_cost / F;
+    Json flags = Json::array();
+    for (int f = 0; f < F && flags.size() < 50; ++f)
+      if (sol.flagged[f]) flags.push_back(Json{{"frame", f}, {"reason", sol.reasons[f]}});
+    r["flags"] = flags;
+
+    if (!take.gt_joints.empty()) {
+      MetricsAccumulator acc(card.config.parents);
+      std::vector<Mat3> rp(J);
+      for (int f = 0; f < F; ++f) {
+        for (int j = 0; j < J; ++j) rp[j] = sol.world_rotations[static_cast<size_t>(f) * J + j].toRotationMatrix();
+        acc.add_frame(&sol.joint_positions[static_cast<size_t>(f) * J], &take.gt_joints[static_cast<size_t>(f) * J],
+                      rp.data(), &take.gt_rotations[static_cast<size_t>(f) * J],
+                      take.gt_markers.empty() ? nullptr : &sol.markers_filled[static_cast<size_t>(f) * K],
+                      take.gt_markers.empty() ? nullptr : &take.gt_markers[static_cast<size_t>(f) * K],
+                      &take.visible[static_cast<size_t>(f) * K], K);
+      }
+      r["metrics"] = acc.result().to_json();
+      if (!take.gt_markers.empty()) {
+        NeighbourFillOptions no;
+        no.max_gap_frames = gap;
+        const NeighbourFillResult nf = neighbour_fill(subject, F, pos, take.visible, no);
+        double sum = 0;
+        std::int64_t n = 0, unfilled = 0;
+        for (size_t i = 0; i < pos.size(); ++i) {
+          if (take.visible[i] && pos[i].allFinite()) continue;
+          if (!nf.filled[i]) {
+            ++unfilled;
+            continue;
+          }
+          sum += (nf.positions[i] - take.gt_markers[i]).norm();
+          ++n;
+        }
+        r["neighbour_fill"] = Json{{"marker_occluded_cm", n ? r4(100.0 * sum / n) : NAN},
+                                   {"occluded_filled", n},
+                                   {"occluded_unfilled", unfilled},
+                                   {"rules", nf.counts_json()},
+                                   {"seconds", r4(nf.seconds)}};
+      }
+    }
+    if (json_out == "-") {
+      std::cout << r.dump(2) << "\n";
+    } else {
+      fmt::print("ik: {} frames of {} ({} markers), calibration {}\n", F, input, K, calibrate);
+      fmt::print("  solve        {:.1f} frames/s, {:.1f} LM iterations per frame, {} flagged frames\n",
+                 r["frames_per_second"].get<double>(), r["mean_iterations"].get<double>(), sol.flagged_frames);
+      if (r.contains("metrics")) {
+        const auto& m = r["metrics"];
+        fmt::print("  JPE          {:.3f} cm\n  JOE          {:.3f} deg\n", m.value("jpe_cm", NAN), m.value("joe_deg", NAN));
+        fmt::print("  markers      occluded {:.3f} cm, visible {:.3f} cm\n", m.value("marker_occluded_cm", NAN),
+                   m.value("marker_visible_cm", NAN));
+      }
+      if (r.contains("neighbour_fill"))
+        fmt::print("  neighbour fill: occluded markers {:.3f} cm ({} filled, {} unfilled)\n",
+                   r["neighbour_fill"].value("marker_occluded_cm", NAN),
+                   r["neighbour_fill"]["occluded_filled"].get<std::int64_t>(),
+                   r["neighbour_fill"]["occluded_unfilled"].get<std::int64_t>());
+      fmt::print("  wrote        {}\n", out);
+      if (!json_out.empty()) save_json(json_out, r);
+    }
+    return 0;
+  };
 }
 
 }  // namespace omc::cli

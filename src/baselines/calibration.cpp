@@ -241,7 +241,11 @@ double solve_joint(SubjectModel& s, const SubjectModel& tmpl, const Take& take, 
   else
     so.linear_solver_type = ceres::DENSE_QR;
   so.max_num_iterations = o.max_iterations;
-  so.function_tolerance = 1e-9;
+  // Tight: the offsets sit in shallow valleys (a rotation centre seen only
+  // through moderate rotations) that the default tolerances stop short of.
+  so.function_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-12;
+  so.gradient_tolerance = 1e-14;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
@@ -257,6 +261,7 @@ double solve_joint(SubjectModel& s, const SubjectModel& tmpl, const Take& take, 
     }
   }
   if (iterations) *iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
+  s.report["termination"] = summary.message;
   return summary.final_cost;
 }
 
@@ -358,7 +363,8 @@ SubjectModel from_markers(const SubjectModel& tmpl, const Take& take, const Cali
     }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  s.report = Json{{"source", "markers"},   {"take", take.source},        {"segment_frames", F},
+  const Json term = s.report.value("termination", Json());
+  s.report = Json{{"termination", term}, {"source", "markers"},   {"take", take.source},        {"segment_frames", F},
                   {"solve_frames", static_cast<int>(frames.size())}, {"final_cost", cost},
                   {"iterations", iterations}, {"bones_repicked", rebound}, {"seconds", secs}};
   s.validate();

@@ -6,6 +6,7 @@
 #include <random>
 #include <vector>
 
+#include "openmocap/baselines/ik_solver.hpp"
 #include "openmocap/baselines/subject.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
 #include "openmocap/solver/take_solve.hpp"

@@ -19,7 +19,11 @@
 // (s_j - 1) / scale_sigma, initialised at the template (its offsets, scale
 // 1) and at the template's IK solution of those frames. The priors keep the
 // parts the markers cannot see (bones without markers, the split between a
-// bone's length and a marker's offset along it) at the template.
+// bone's length and a marker's offset along it) at the template. Two gauges
+// remain that only the prior fixes (nearest the template): a leaf bone's
+// frame (nothing but its own markers sees it) and the twist of a one-child
+// bone about the axis to its child. Joint and marker positions do not
+// depend on them; a bone's reported world rotation (JOE) does.
 #include "openmocap/baselines/subject.hpp"
 #include "openmocap/solver/take_solve.hpp"
 
