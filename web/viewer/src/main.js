@@ -6,7 +6,7 @@ import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { Category, classifyFrame, loadTake, takeBounds } from './data.js';
 import { buildUi, COLORS } from './ui.js';
 
-const MARKER_RADIUS = 0.013; // m: a 14 mm marker, drawn a little larger to be seen
+const MARKER_RADIUS = 0.015; // m: a 14 mm marker, drawn a little larger to be seen
 const JOINT_RADIUS = 0.018;
 const BONE_RADIUS = 0.009;
 
@@ -132,7 +132,10 @@ function main() {
 
   const camera = new THREE.PerspectiveCamera(40, 1, 0.02, 500);
   camera.up.set(0, 0, 1);
-  camera.position.set(center.x + 0.9 * size, center.y - 1.6 * size, center.z + 0.7 * size);
+  // Three-quarter view from the front-right, slightly above, the whole take in view.
+  const dist = Math.max(2.6, 1.25 * size);
+  const view = new THREE.Vector3(0.55, -1, 0.32).normalize().multiplyScalar(dist);
+  camera.position.copy(center).add(view);
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.target.copy(center);
   controls.enableDamping = true;
@@ -259,8 +262,11 @@ function main() {
   resize();
   showFrame(0);
 
-  function tick(now) {
-    // Clamped so that a tab coming back from the background does not jump.
+  function tick() {
+    // performance.now(), not rAF's timestamp: the same clock as setPlaying
+    // (and as headless Chromium's virtual time). Clamped so that a tab coming
+    // back from the background does not jump.
+    const now = performance.now();
     const dt = Math.min(0.5, Math.max(0, (now - last) / 1000));
     last = now;
     if (playing && F > 1) {
@@ -273,7 +279,8 @@ function main() {
     renderer.render(scene, camera);
     requestAnimationFrame(tick);
   }
-  requestAnimationFrame((t) => { last = t; tick(t); });
+  last = performance.now();
+  requestAnimationFrame(tick);
 
   // A tiny hook for the browser test and for scripting from the console.
   window.omcViewer = {
