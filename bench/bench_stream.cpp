@@ -114,4 +114,31 @@ static void BM_ServerFrame(benchmark::State& st) {
 }
 BENCHMARK(BM_ServerFrame)->Unit(benchmark::kMillisecond);
 
+// Is a micro-batch cheaper per frame than single frames with this model?
+// items/s = frames/s on one thread.
+static void BM_DefaultModelBatch(benchmark::State& st) {
+  const auto dir = default_model_dir();
+  if (!std::filesystem::exists(model_card_path(dir))) {
+    st.SkipWithError("no default model");
+    return;
+  }
+  const SolverModel model = SolverModel::load(dir);
+  const int n = static_cast<int>(st.range(0)), k = model.num_markers();
+  const FrameSource src = FrameSource::synthetic(model.config(), n, 240, 0.2, 1);
+  std::vector<Vec3f> m(static_cast<std::size_t>(n) * k);
+  for (std::size_t i = 0; i < m.size(); ++i)
+    m[i] = Vec3f(src.positions[i * 3], src.positions[i * 3 + 1], src.positions[i * 3 + 2]);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> out;
+  SolverModel::Output one;
+  for (auto _ : st) {
+    if (n == 1)
+      model.solve(m.data(), src.visible.data(), one, ws);
+    else
+      model.solve_batch(m.data(), src.visible.data(), n, out, ws);
+  }
+  st.SetItemsProcessed(st.iterations() * n);
+}
+BENCHMARK(BM_DefaultModelBatch)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
+
 BENCHMARK_MAIN();

@@ -5,13 +5,14 @@
 # percentiles, lost/late) and keeps the JSON reports.
 # The background training process (if any) is paused (SIGSTOP by pid) for
 # the measurement and ALWAYS resumed on exit (trap).
-# Usage: bench/stream_bench.sh [SECONDS=10] [RATES="120 240 360"] [MODES="single batch"]
+# Usage: bench/stream_bench.sh [SECONDS=10] [RATES="120 240 360"] [MODES="single batch batch2"]
+#   single: serve --mode single; batch: --mode batch; batch2: --mode batch --threads 2
 # Env: OMC=path/to/openmocap (default build/bin/openmocap), OUT=dir (default /tmp/omc-stream-bench)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-10}"
 rates="${2:-120 240 360}"
-modes="${3:-single batch}"
+modes="${3:-single batch batch2}"
 omc="${OMC:-build/bin/openmocap}"
 out="${OUT:-/tmp/omc-stream-bench}"
 mkdir -p "$out"
@@ -29,7 +30,13 @@ echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
 for mode in $modes; do
   for rate in $rates; do
     tag="${mode}_${rate}"
-    "$omc" serve --bind 127.0.0.1:0 --mode "$mode" --idle-exit 1.5 --stats-interval 0 \
+    case "$mode" in
+      single) args="--mode single" ;;
+      batch) args="--mode batch" ;;
+      batch2) args="--mode batch --threads 2" ;;
+      *) echo "unknown mode $mode" >&2; exit 2 ;;
+    esac
+    "$omc" serve --bind 127.0.0.1:0 $args --idle-exit 1.5 --stats-interval 0 \
       --json "$out/serve_$tag.json" > "$out/serve_$tag.out" 2> "$out/serve_$tag.err" &
     serve_pid=$!
     for i in $(seq 100); do grep -q listening "$out/serve_$tag.err" && break; sleep 0.1; done
