@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cstdint>
 #include <iostream>
+#include <memory>
 #include <thread>
 #include <cstdlib>
 #include <filesystem>
@@ -286,7 +287,8 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
                                      "' --out '" + (dir / "page.html").string() + "'");
   ASSERT_EQ(cli.exit_code, 0) << cli.output;
 
-  Chromium browser(chromium, dir / "profile", dir / "chromium.log");
+  auto owned = std::make_unique<Chromium>(chromium, dir / "profile", dir / "chromium.log");
+  Chromium& browser = *owned;
   std::string session;
   try {
     const Json target = browser.call("Target.createTarget", {{"url", "about:blank"}});
@@ -343,7 +345,9 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
   EXPECT_GE(dt, 1.0);
   EXPECT_GT(df, 0) << "the frame counter did not advance";
   EXPECT_GE(df, 0.2 * dt * fps) << "playback far slower than the take's fps";
-  EXPECT_LE(df, 1.1 * dt * fps + 2) << "playback faster than the take's fps";
+  // A sample reads the frame of the last animation tick, which may be up to
+  // one (clamped, 0.5 s) tick old: allow that much on top.
+  EXPECT_LE(df, 1.1 * (dt + 0.5) * fps) << "playback faster than the take's fps";
 
   // Both screenshots show the scene (skeleton and markers, not just a
   // background), and the subject moved between the two moments.
@@ -372,7 +376,9 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
   } catch (const Error&) {
     // It may close the pipe before answering.
   }
-  fs::remove_all(dir);
+  owned.reset();  // Chromium has exited: its profile can go
+  std::error_code ec;
+  fs::remove_all(dir, ec);
 }
 
 }  // namespace
