@@ -14,6 +14,14 @@ required=(
   clang-14 libclang-rt-14-dev
 )
 
+# The viewer page (cmake/Viewer.cmake bundles web/viewer with npm and esbuild)
+# and its browser test (headless Chromium). A Node.js that is already on PATH
+# (e.g. a newer one than Debian's) is kept; Debian's nodejs + npm otherwise.
+required+=(chromium)
+if ! command -v npm >/dev/null 2>&1; then
+  required+=(nodejs npm)
+fi
+
 missing=()
 for p in "${required[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
