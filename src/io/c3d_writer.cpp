@@ -286,6 +286,14 @@ double residual_step(double point_scale) {
   return s > 0 && std::isfinite(s) ? s : 1.0;
 }
 
+Eigen::Vector3f to_units(const Eigen::Vector3f& metres, double unit, const std::string& label, int frame) {
+  const Eigen::Vector3f p = (metres.cast<double>() / unit).cast<float>();
+  if (!p.allFinite())
+    throw Error(fmt::format("marker {} frame {}: position {} {} {} m does not fit a float in the C3D units", label,
+                            frame, metres.x(), metres.y(), metres.z()));
+  return p;
+}
+
 }  // namespace
 
 std::string format_c3d(const C3dFile& f, const C3dWriteOptions& options) {
@@ -501,7 +509,7 @@ C3dFile c3d_with_markers(const C3dFile* original, const MarkerSequence& m, const
         const bool was_valid = f.residuals[o] >= 0 && !(f.points[o].array() == 0.0f).all();
         // An unchanged sample keeps its exact file value (metres -> units is not exact in float).
         const bool unchanged = was_valid && (f.points[o].cast<double>() * unit).cast<float>() == m.positions[i];
-        if (!unchanged) f.points[o] = (m.positions[i].cast<double>() / unit).cast<float>();
+        if (!unchanged) f.points[o] = to_units(m.positions[i], unit, m.labels[k], fr);
         if (is_filled(i)) {
           f.residuals[o] = 0.0f;
           f.camera_masks[o] = 0;
@@ -544,7 +552,7 @@ C3dFile c3d_with_markers(const C3dFile* original, const MarkerSequence& m, const
   f.camera_masks.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     if (!present(i)) continue;
-    f.points[i] = (m.positions[i].cast<double>() / unit).cast<float>();
+    f.points[i] = to_units(m.positions[i], unit, m.labels[i % K], static_cast<int>(i / K));
     if (is_filled(i)) {
       f.residuals[i] = 0.0f;
     } else {
@@ -563,9 +571,13 @@ C3dFile c3d_with_markers(const C3dFile* original, const MarkerSequence& m, const
   point.parameters.push_back(int16_param("FRAMES", {static_cast<unsigned>(std::min(m.frames, 65535))}, true));
   point.parameters.push_back(int16_param("DATA_START", {0}, true));
   point.parameters.push_back(string_param("UNITS", options.units));
-  // More than 255 labels continue in LABELS2, LABELS3, ... (as the reader and ezc3d read them).
-  for (std::size_t start = 0, part = 1; start < K || part == 1; start += 255, ++part) {
-    const std::size_t end = std::min(K, start + 255);
+  // More than 255 labels (or more than a parameter record holds) continue in
+  // LABELS2, LABELS3, ... (as the reader and ezc3d read them).
+  std::size_t longest = 1;
+  for (const auto& l : m.labels) longest = std::max(longest, std::min<std::size_t>(l.size(), 255));
+  const std::size_t chunk = std::min<std::size_t>(255, 32000 / longest);
+  for (std::size_t start = 0, part = 1; start < K || part == 1; start += chunk, ++part) {
+    const std::size_t end = std::min(K, start + chunk);
     std::vector<std::string> labs(m.labels.begin() + start, m.labels.begin() + end);
     std::vector<std::string> descs(end - start, "");
     const std::string suffix = part == 1 ? "" : std::to_string(part);

@@ -186,6 +186,9 @@ MarkerSequence parse_trc(std::string_view text, const std::string& name) {
       const std::size_t i = r * static_cast<std::size_t>(K) + static_cast<std::size_t>(k);
       m.positions[i] = Eigen::Vector3f(static_cast<float>(xyz[0] * unit), static_cast<float>(xyz[1] * unit),
                                        static_cast<float>(xyz[2] * unit));
+      if (!m.positions[i].allFinite())
+        throw fail(li, fmt::format("marker {}: position out of range ({} {} {} {})", m.labels[k], xyz[0], xyz[1],
+                                   xyz[2], units));
       m.visible[i] = 1;
     }
   }
@@ -222,7 +225,9 @@ std::string format_trc(const MarkerSequence& m, const TrcWriteOptions& o) {
   const double s = 1.0 / unit;
   const int tprec = std::max(o.precision, 6);
   for (int f = 0; f < m.frames; ++f) {
-    out += fmt::format("{}\t{:.{}f}", f + 1, f / m.fps, tprec);
+    const double t = f / m.fps;
+    if (!std::isfinite(t)) throw Error(fmt::format("frame {}: time {} / {} Hz is not representable", f, f, m.fps));
+    out += fmt::format("{}\t{:.{}f}", f + 1, t, tprec);
     for (std::size_t k = 0; k < K; ++k) {
       const std::size_t i = static_cast<std::size_t>(f) * K + k;
       if (!m.visible[i]) {
