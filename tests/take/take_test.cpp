@@ -17,6 +17,7 @@
 #include "openmocap/io/bvh.hpp"
 #include "openmocap/io/c3d.hpp"
 #include "openmocap/io/c3d_writer.hpp"
+#include "openmocap/io/trc.hpp"
 #include "openmocap/markers/label_map.hpp"
 #include "openmocap/markers/marker_layout.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
@@ -425,6 +426,80 @@ TEST(TakeRun, RealTakesSolveAndExport) {
   EXPECT_EQ(qa["markers"].size(), 41u);
   EXPECT_EQ(qa["bones"].size(), 30u);
   EXPECT_LT(qa["summary"]["residual_median_m"].get<double>(), 0.03);
+}
+
+TEST(TakeRun, Cmu0101FilledC3dMarksTheFilledSamples) {
+  OMC_REQUIRE_DATA();
+  // RBAC is missing in the last 30 frames of 01_01 (2721-2750).
+  const fs::path dir = test::temp_dir("take_0101_c3d");
+  TakeRunOptions o;
+  o.input = test::data_path("markers/real/cmu/01_01.c3d");
+  o.out_dir = dir;
+  o.first = 2700;
+  o.formats = {"c3d", "qa"};
+  const TakeRunResult r = run_take(model(), o);
+  ASSERT_EQ(r.take.frames, 51);
+  const C3dFile orig = read_c3d(o.input), f = read_c3d(dir / "01_01_filled.c3d");
+  ASSERT_EQ(f.point_labels, orig.point_labels);
+  ASSERT_EQ(f.frames, 51);
+  const auto at = [&](const char* n) {
+    return static_cast<int>(std::find(orig.point_labels.begin(), orig.point_labels.end(), n) - orig.point_labels.begin());
+  };
+  const int rbac = at("RBAC"), rbac1 = at("RBAC-1"), lfhd = at("LFHD");
+  for (int i = 0; i < 51; ++i) {
+    const int g = 2700 + i;
+    ASSERT_EQ(orig.residual(g, rbac) < 0, i >= 21) << i;
+    if (i >= 21) {
+      EXPECT_EQ(f.residual(i, rbac), 0.0f) << i;  // filled by us
+      EXPECT_GT(f.point(i, rbac).norm(), 100.0f) << i;
+    } else {
+      EXPECT_EQ(f.residual(i, rbac), orig.residual(g, rbac)) << i;
+      EXPECT_LT((f.point(i, rbac) - orig.point(g, rbac)).norm(), 0.01f) << i;
+    }
+    // An unknown label's point keeps its own samples; observed ones stay.
+    EXPECT_EQ(f.residual(i, rbac1), orig.residual(g, rbac1)) << i;
+    EXPECT_EQ(f.residual(i, lfhd), orig.residual(g, lfhd)) << i;
+    EXPECT_LT((f.point(i, lfhd) - orig.point(g, lfhd)).norm(), 0.01f) << i;
+  }
+  const Json& m = r.qa["markers"][marker("RBAC")];
+  EXPECT_EQ(m["filled"], 30);
+  EXPECT_EQ(m["filled_ranges"][0]["first"], 21);
+  EXPECT_EQ(m["longest_gap_frames"], 30);
+}
+
+TEST(TakeRun, TrcYUpInputIsDetectedAndSolved) {
+  // A TRC written Y up in mm (OpenSim's convention) from the synthetic take.
+  const Synthetic x = synthetic(40);
+  MarkerSequence seq;
+  seq.labels = x.take.input_labels;
+  for (auto& l : seq.labels) l = "Sub:" + l;
+  seq.fps = 120;
+  seq.frames = 40;
+  seq.positions = x.take.positions;
+  seq.visible = x.take.visible;
+  const int K = x.take.markers;
+  seq.visible[5 * K + 3] = 0;
+  const fs::path dir = test::temp_dir("take_trc");
+  TrcWriteOptions w;
+  w.units = "mm";
+  w.y_up = true;
+  write_trc(dir / "walk.trc", seq, w);
+  TakeRunOptions o;
+  o.input = dir / "walk.trc";
+  o.out_dir = dir / "out";
+  o.formats = {"json", "c3d"};
+  const TakeRunResult r = run_take(model(), o);
+  EXPECT_EQ(r.take.format, "trc");
+  EXPECT_EQ(r.frame.file_units, "mm");
+  EXPECT_EQ(r.frame.up, "y") << r.frame.up_reason;
+  EXPECT_EQ(r.take.labels.matched(), K);
+  EXPECT_EQ(r.take.visible[5 * K + 3], 0);
+  for (size_t i = 0; i < seq.positions.size(); ++i)
+    if (seq.visible[i]) ASSERT_LT((r.take.positions[i] - seq.positions[i]).norm(), 1e-4f) << i;
+  // Not a C3D input: the filled C3D is built from the markers (layout names, mm, Z up).
+  const C3dFile f = read_c3d(dir / "out" / "walk_filled.c3d");
+  EXPECT_EQ(f.point_labels, model().config().marker_names);
+  EXPECT_EQ(f.residual(5, 3), 0.0f);
 }
 
 TEST(TakeRun, SfuNeedsAnSfu53Model) {
