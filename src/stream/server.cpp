@@ -84,6 +84,13 @@ StreamServer::StreamServer(const SolverModel& model, ServerOptions options)
 StreamServer::Session& StreamServer::session(std::uint32_t id) {
   auto it = sessions_.find(id);
   if (it == sessions_.end()) {
+    if (sessions_.size() >= kMaxSessions) {
+      auto oldest = sessions_.begin();
+      for (auto j = sessions_.begin(); j != sessions_.end(); ++j)
+        if (j->second.last_active < oldest->second.last_active) oldest = j;
+      if (options_.log) *options_.log << fmt::format("serve: session table full, forgetting session {:08x}\n", oldest->first);
+      sessions_.erase(oldest);
+    }
     it = sessions_.emplace(id, Session{}).first;
     it->second.seen_bits.assign(kSeenWindow / 64, 0);
   }
@@ -153,6 +160,7 @@ void StreamServer::ingest(std::span<const std::uint8_t> datagram, const Endpoint
 void StreamServer::on_labels(const Labels& m, const Endpoint& from) {
   Session& s = session(m.session);
   s.peer = from;
+  s.last_active = StreamServer::Clock::now();
   if (!s.has_labels || s.labels != m.labels) {
     const LabelMap map = map_labels(m.labels, model_.config().marker_names);
     s.labels = m.labels;
@@ -177,6 +185,7 @@ void StreamServer::on_labels(const Labels& m, const Endpoint& from) {
 void StreamServer::on_frame(const Frame& m, const Endpoint& from, Clock::time_point received) {
   Session& s = session(m.session);
   s.peer = from;
+  s.last_active = received;
   if (!s.has_labels) {
     ++counters_[stat_no_labels];
     // One request per 50 ms is enough for the client to answer.
@@ -216,7 +225,7 @@ void StreamServer::on_frame(const Frame& m, const Endpoint& from, Clock::time_po
       v = 0;
     }
   }
-  pending_.push_back(Pending{m.session, m.frame, m.capture_time_ns, received, newer_seen, slot});
+  pending_.push_back(Pending{m.session, m.frame, m.capture_time_ns, received, newer_seen, reply_endpoint(s), slot});
 }
 
 void StreamServer::send_result(const Pending& p, const SolverModel::Output& out, std::uint32_t solve_ns) {
@@ -240,8 +249,7 @@ void StreamServer::send_result(const Pending& p, const SolverModel::Output& out,
     for (int c = 0; c < 3; ++c) r.markers[i * 3 + c] = static_cast<float>(out.markers[i][c]);
   r.server_latency_ns = ns_between(p.received, Clock::now());
   encode(r, packet_);
-  Session& s = session(p.session);
-  send(packet_, reply_endpoint(s));
+  send(packet_, p.reply);
   ++counters_[stat_results_sent];
   latency_ns_.push_back(ns_between(p.received, Clock::now()));
 }
@@ -286,7 +294,7 @@ int StreamServer::solve_pending() {
   ++solve_calls_;
   for (int f = 0; f < n; ++f) {
     const Pending& p = pending_[f];
-    Session& s = session(p.session);
+    Session& s = session(p.session);  // (re-created if evicted meanwhile: then only its history is lost)
     if (s.any_solved && p.frame > s.newest_solved + 1) counters_[stat_skipped] += p.frame - s.newest_solved - 1;
     s.any_solved = true;
     s.newest_solved = p.frame;

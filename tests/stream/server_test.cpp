@@ -283,6 +283,35 @@ TEST(StreamServer, BatchSolvesOutOfOrderFramesInOrderAndFlagsThem) {
   EXPECT_EQ(server.counters()[stat_skipped], 6u);
 }
 
+TEST(StreamServer, SessionTableIsBounded) {
+  REQUIRE_MODEL();
+  ServerOptions o;
+  o.bind = "127.0.0.1:0";
+  StreamServer server(model, o);
+  UdpSocket sink(Endpoint::parse("127.0.0.1:0"));
+  const FrameSource src = FrameSource::synthetic(model.config(), 4, 240.0, 0.0, 1);
+  auto feed = [&](const Message& m) {
+    std::vector<std::uint8_t> p;
+    encode(m, p);
+    server.ingest(p, sink.local(), StreamServer::Clock::now());
+  };
+  // 100 sessions announce labels; only the most recent 64 are kept.
+  for (std::uint32_t id = 1; id <= 100; ++id) {
+    feed(Labels{id, src.labels});
+    std::this_thread::sleep_for(std::chrono::microseconds(20));  // distinct activity times
+  }
+  Frame f;
+  f.frame = 0;
+  f.visible.assign(src.visible.begin(), src.visible.begin() + src.markers());
+  f.positions.assign(src.positions.begin(), src.positions.begin() + src.markers() * 3);
+  f.session = 1;  // forgotten
+  feed(f);
+  EXPECT_EQ(server.counters()[stat_no_labels], 1u);
+  f.session = 100;  // kept
+  feed(f);
+  EXPECT_EQ(server.pending(), 1u);
+}
+
 TEST(StreamServer, ClientGetsAResultForEveryFrameTheServerDidNotCountAsDropped) {
   REQUIRE_MODEL();
   std::atomic<bool> stop{false};

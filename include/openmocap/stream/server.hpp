@@ -110,13 +110,18 @@ class StreamServer {
     /// were received, to tell duplicates from late frames.
     std::vector<std::uint64_t> seen_bits;
     Clock::time_point last_labels_request{};
+    Clock::time_point last_active{};
   };
   static constexpr std::uint64_t kSeenWindow = 4096;
+  /// More sessions than this evict the least recently active one, so that
+  /// datagrams with made-up session ids cannot grow the table without bound.
+  static constexpr std::size_t kMaxSessions = 64;
   struct Pending {
     std::uint32_t session;
     std::uint64_t frame, capture_time_ns;
     Clock::time_point received;
     bool out_of_order;
+    Endpoint reply;    ///< where its RESULT goes
     std::size_t slot;  ///< index into pending_markers_ / pending_visible_ (K each)
   };
 
