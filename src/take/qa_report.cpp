@@ -389,11 +389,15 @@ std::string qa_html(const Json& r) {
   }
   h += "</table>\n";
 
-  h += "<h2>Markers</h2>\n<p class=\"small\">Residual: distance between the observed marker and its reconstruction "
-       "(the solver's corrected marker), visible samples of solved frames. Spike: a visible marker more than " +
+  const bool skel = r["thresholds"].value("reconstruction", std::string("skeleton")) == "skeleton";
+  h += std::string("<h2>Markers</h2>\n<p class=\"small\">Residual: distance between the observed marker and its "
+                   "reconstruction (") +
+       (skel ? "the marker rigidly attached to the solved joint it rides, at its median offset"
+             : "the solver's corrected marker") +
+       "), visible samples of solved frames. Spike: a visible marker more than " +
        fmt::format("{:.0f}", r["thresholds"]["spike_m"].get<double>() * 1000) +
        " mm from its reconstruction that is not part of a swap.</p>\n<table><tr><th class=\"l\">marker</th><th>gap %</th>"
-       "<th class=\"l\"></th><th>gaps</th><th>longest gap (frames / s)</th><th>filled</th><th class=\"l\">filled ranges</th>"
+       "<th class=\"l\"></th><th class=\"l\">rides</th><th>gaps</th><th>longest gap (frames / s)</th><th>filled</th><th class=\"l\">filled ranges</th>"
        "<th>residual median mm</th><th>p95 mm</th><th>max mm</th><th>spike frames</th><th class=\"l\">spike ranges</th></tr>\n";
   for (const auto& m : r["markers"]) {
     const double gp = m["gap_percent"].get<double>();
@@ -409,10 +413,11 @@ std::string qa_html(const Json& r) {
     const bool spiky = m["spike_frames"].get<std::int64_t>() > 0;
     h += fmt::format(
         "<tr><td class=\"l\">{}</td><td class=\"{}\">{:.2f}</td><td class=\"l\"><span class=\"bar\" style=\"width:{}px\">"
-        "</span></td><td>{}</td><td>{} / {:.3f}</td><td>{}</td><td class=\"l small\">{}</td><td>{}</td><td>{}</td>"
+        "</span></td><td class=\"l small\">{}</td><td>{}</td><td>{} / {:.3f}</td><td>{}</td><td class=\"l small\">{}</td><td>{}</td><td>{}</td>"
         "<td>{}</td><td class=\"{}\">{}</td><td class=\"l small\">{}</td></tr>\n",
         esc(m["name"].get<std::string>()), gp >= 99.999 ? "bad" : (gp > 10 ? "warn" : ""), gp,
-        static_cast<int>(std::round(gp)), m["gaps"].get<std::int64_t>(), m["longest_gap_frames"].get<int>(),
+        static_cast<int>(std::round(gp)),
+        esc(m["attached_to"].is_string() ? m["attached_to"].get<std::string>() : std::string("-")), m["gaps"].get<std::int64_t>(), m["longest_gap_frames"].get<int>(),
         m["longest_gap_s"].get<double>(), m["filled"].get<std::int64_t>(), esc(fr), mm(m["residual_m"]["median"]),
         mm(m["residual_m"]["p95"]), mm(m["residual_m"]["max"]), spiky ? "warn" : "", m["spike_frames"].get<std::int64_t>(),
         esc(sr));
