@@ -8,6 +8,7 @@
 #include <map>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/markers/marker_layout.hpp"
 
 namespace omc {
 
@@ -79,7 +80,9 @@ Vec3 median3(std::vector<Vec3>& v) {
 
 }  // namespace
 
-std::vector<Vec3> qa_reconstruction(const Take& t, const TakeSolution& s, const QaOptions& o, std::vector<int>* attached) {
+std::vector<Vec3> qa_reconstruction(const Take& t, const TakeSolution& s, const std::vector<std::string>& marker_names,
+                                    const std::vector<std::string>& joint_names, const QaOptions& o,
+                                    std::vector<int>* attached) {
   const int F = t.frames, K = t.markers, J = s.joints;
   std::vector<Vec3> rec = s.marker_positions;
   if (attached) attached->assign(K, -1);
@@ -91,9 +94,26 @@ std::vector<Vec3> qa_reconstruction(const Take& t, const TakeSolution& s, const 
     return Vec3(s.joint_rotations[jj].conjugate() *
                 (t.positions[static_cast<size_t>(f) * K + k].cast<double>() - s.joint_positions[jj]));
   };
+  // Candidate joints per marker: its layout segments (by the joint names of
+  // the solution's skeleton), else every joint.
+  std::vector<std::vector<int>> cand(K);
+  if (!o.layout.empty() && static_cast<int>(joint_names.size()) == J) {
+    try {
+      const MarkerLayout L = MarkerLayout::builtin(o.layout);
+      for (int k = 0; k < K && k < static_cast<int>(marker_names.size()); ++k)
+        if (auto i = L.find(marker_names[k]))
+          for (const auto& seg : L.marker(*i).segments) {
+            auto it = std::find(joint_names.begin(), joint_names.end(), seg);
+            if (it != joint_names.end()) cand[k].push_back(static_cast<int>(it - joint_names.begin()));
+          }
+    } catch (const Error&) {
+    }
+  }
   std::vector<Vec3> offs;
   std::vector<double> dev;
   for (int k = 0; k < K; ++k) {
+    if (cand[k].empty())
+      for (int j = 0; j < J; ++j) cand[k].push_back(j);
     std::vector<int> frames;
     for (int f = 0; f < F; ++f)
       if (s.valid[f] && t.visible[static_cast<size_t>(f) * K + k]) frames.push_back(f);
@@ -105,7 +125,7 @@ std::vector<Vec3> qa_reconstruction(const Take& t, const TakeSolution& s, const 
     for (size_t i = 0; i < frames.size(); i += step) sub.push_back(frames[i]);
     int best = 0;
     double best_dev = INFINITY;
-    for (int j = 0; j < J; ++j) {
+    for (int j : cand[k]) {
       offs.clear();
       for (int f : sub) offs.push_back(local(f, j, k));
       const Vec3 m = median3(offs);
@@ -140,7 +160,7 @@ Json qa_report(const Take& t, const TakeSolution& s, const std::vector<std::stri
   const double fps = t.fps > 0 ? t.fps : 120.0;
   auto idx = [K](int f, int k) { return static_cast<size_t>(f) * K + k; };
   std::vector<int> attached;
-  const std::vector<Vec3> rec = qa_reconstruction(t, s, o, &attached);
+  const std::vector<Vec3> rec = qa_reconstruction(t, s, names, joint_names, o, &attached);
   auto dist = [&](int f, int a, int b) {  // observed a to reconstructed b
     return (t.positions[idx(f, a)].cast<double>() - rec[idx(f, b)]).norm();
   };
@@ -307,7 +327,7 @@ Json qa_report(const Take& t, const TakeSolution& s, const std::vector<std::stri
   rep["labels"] = {{"missing", t.labels.missing},       {"unknown", t.labels.unknown},
                    {"unlabelled", t.labels.unlabelled}, {"ignored", t.labels.ignored},
                    {"extra", t.labels.extra},           {"how", t.labels.how}};
-  rep["thresholds"] = {{"reconstruction", o.reconstruction}, {"spike_m", o.spike_m}, {"swap_near_m", o.swap_near_m}, {"merge_gap_frames", o.merge_gap_frames}};
+  rep["thresholds"] = {{"reconstruction", o.reconstruction}, {"layout", o.layout}, {"spike_m", o.spike_m}, {"swap_near_m", o.swap_near_m}, {"merge_gap_frames", o.merge_gap_frames}};
   rep["summary"] = summary;
   rep["markers"] = markers;
   rep["swaps"] = swaps;

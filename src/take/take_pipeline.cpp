@@ -78,7 +78,9 @@ TakeRunResult run_take(const SolverModel& model, const TakeRunOptions& o) {
                 {"first_frame", o.first},
                 {"layout", c.layout},
                 {"warnings", r.frame.warnings}};
-  r.qa = qa_report(t, s, c.marker_names, c.joint_names, c.parents, o.qa, extra);
+  QaOptions qo = o.qa;
+  if (qo.layout.empty()) qo.layout = c.layout;
+  r.qa = qa_report(t, s, c.marker_names, c.joint_names, c.parents, qo, extra);
 
   if (o.formats.count("bvh")) {
     export_bvh(out(".bvh"), sk, motion, o.bvh);

@@ -172,7 +172,7 @@ TEST(TakeFrame, SliceKeepsFrames) {
 }
 
 // The QA report finds exactly the injected spike, swap and gap.
-void check_qa(const std::string& reconstruction) {
+void check_qa(const std::string& reconstruction, const std::string& layout) {
   const int F = 120;
   Synthetic x = synthetic(F);
   Take& t = x.take;
@@ -191,6 +191,7 @@ void check_qa(const std::string& reconstruction) {
   const auto& c = model().config();
   QaOptions o;
   o.reconstruction = reconstruction;
+  o.layout = layout;
   const Json r = qa_report(t, x.solution, c.marker_names, c.joint_names, c.parents, o);
   // Spikes: only LFIN, frames 20-24.
   for (int k = 0; k < K; ++k) {
@@ -239,7 +240,12 @@ void check_qa(const std::string& reconstruction) {
     EXPECT_LT(bone["std_m"].get<double>(), 1e-6) << bone.dump();
     EXPECT_NEAR(bone["mean_m"].get<double>(), x.skeleton.offset(j).norm(), 1e-5) << bone.dump();
   }
-  // The page is self-contained and shows the findings.
+  if (reconstruction == "skeleton" && layout == "cmu41") {
+    const MarkerLayout L = MarkerLayout::builtin("cmu41");
+    for (int k = 0; k < K; ++k)
+      EXPECT_EQ(r["markers"][k]["attached_to"], L.marker(*L.find(c.marker_names[k])).landmark.at) << c.marker_names[k];
+  }
+    // The page is self-contained and shows the findings.
   const std::string html = qa_html(r);
   EXPECT_EQ(html.find("http"), std::string::npos);
   EXPECT_EQ(html.find("<script"), std::string::npos);
@@ -251,8 +257,9 @@ void check_qa(const std::string& reconstruction) {
   EXPECT_NE(sum.find("LFIN (5)"), std::string::npos) << sum;
 }
 
-TEST(TakeQa, FindsExactlyTheInjectedSpikeSwapAndGapSkeleton) { check_qa("skeleton"); }
-TEST(TakeQa, FindsExactlyTheInjectedSpikeSwapAndGapSolver) { check_qa("solver"); }
+TEST(TakeQa, FindsExactlyTheInjectedSpikeSwapAndGapSkeleton) { check_qa("skeleton", ""); }
+TEST(TakeQa, FindsExactlyTheInjectedSpikeSwapAndGapSkeletonLayoutSegments) { check_qa("skeleton", "cmu41"); }
+TEST(TakeQa, FindsExactlyTheInjectedSpikeSwapAndGapSolver) { check_qa("solver", ""); }
 
 TEST(TakeQa, CleanTakeHasNoFindings) {
   Synthetic x = synthetic(40);

@@ -19,6 +19,9 @@ struct QaOptions {
   /// marker agrees with the solved skeleton) or "solver" (the solver's
   /// corrected marker output, the one the filled C3D holds).
   std::string reconstruction = "skeleton";
+  /// With "skeleton": the layout whose `segments` list the joints a marker
+  /// may ride (its anatomical segment); "" or a marker without them: any joint.
+  std::string layout;
   /// A visible marker farther than this from its reconstruction is an
   /// outlier: a spike, or half of a swap.
   double spike_m = 0.05;
@@ -33,7 +36,9 @@ struct QaOptions {
 
 /// The reconstruction of every marker, F*K (QaOptions::reconstruction);
 /// `attached` gets each marker's joint (-1: solver output, never visible).
-std::vector<Vec3> qa_reconstruction(const Take& take, const TakeSolution& solution, const QaOptions& options,
+std::vector<Vec3> qa_reconstruction(const Take& take, const TakeSolution& solution,
+                                    const std::vector<std::string>& marker_names,
+                                    const std::vector<std::string>& joint_names, const QaOptions& options,
                                     std::vector<int>* attached = nullptr);
 
 /// Everything the report shows, as JSON (docs/FORMATS.md): take, labels,
