@@ -35,7 +35,7 @@ html,body{margin:0;height:100%;overflow:hidden;background:${hex(COLORS.backgroun
 #omc-bar label{white-space:nowrap;color:#b9c0d0}
 #omc-bar input[type=number]{width:52px;background:#1e2433;color:#e8eaf0;border:1px solid #414a63;border-radius:3px}
 #omc-bar select{background:#1e2433;color:#e8eaf0;border:1px solid #414a63;border-radius:3px}
-#omc-unsolved{position:absolute;left:50%;top:12px;transform:translateX(-50%);color:#ffb74d;display:none}
+#omc-unsolved{position:absolute;left:12px;top:52px;color:#ffb74d;display:none;pointer-events:none}
 #omc-tip{position:fixed;pointer-events:none;background:rgba(10,12,18,.9);border:1px solid #414a63;padding:3px 6px;border-radius:4px;display:none;white-space:nowrap}
 `;
 
