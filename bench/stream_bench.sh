@@ -7,7 +7,8 @@
 # the measurement and ALWAYS resumed on exit (trap).
 # Usage: bench/stream_bench.sh [SECONDS=10] [RATES="120 240 360"] [MODES="single batch batch2"]
 #   single: serve --mode single; batch: --mode batch; batch2: --mode batch --threads 2
-# Env: OMC=path/to/openmocap (default build/bin/openmocap), OUT=dir (default /tmp/omc-stream-bench)
+# Env: OMC=path/to/openmocap (default build/bin/openmocap), OUT=dir (default /tmp/omc-stream-bench),
+#      REALTIME=1 runs serve and stream-client with --realtime (SCHED_FIFO)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-10}"
@@ -15,6 +16,8 @@ rates="${2:-120 240 360}"
 modes="${3:-single batch batch2}"
 omc="${OMC:-build/bin/openmocap}"
 out="${OUT:-/tmp/omc-stream-bench}"
+rt=""
+if [ "${REALTIME:-0}" = 1 ]; then rt="--realtime"; fi
 mkdir -p "$out"
 
 train_pids="$(pgrep -f "openmocap train" || true)"
@@ -36,12 +39,12 @@ for mode in $modes; do
       batch2) args="--mode batch --threads 2" ;;
       *) echo "unknown mode $mode" >&2; exit 2 ;;
     esac
-    "$omc" serve --bind 127.0.0.1:0 $args --idle-exit 1.5 --stats-interval 0 \
+    "$omc" serve --bind 127.0.0.1:0 $args $rt --idle-exit 1.5 --stats-interval 0 \
       --json "$out/serve_$tag.json" > "$out/serve_$tag.out" 2> "$out/serve_$tag.err" &
     serve_pid=$!
     for i in $(seq 100); do grep -q listening "$out/serve_$tag.err" && break; sleep 0.1; done
     port="$(grep -o 'listening on 127.0.0.1:[0-9]*' "$out/serve_$tag.err" | cut -d: -f2)"
-    "$omc" stream-client --target "127.0.0.1:$port" --rate "$rate" --duration "$seconds" \
+    "$omc" stream-client --target "127.0.0.1:$port" --rate "$rate" --duration "$seconds" $rt \
       --json "$out/client_$tag.json" > "$out/client_$tag.out"
     wait "$serve_pid"
     serve_pid=""

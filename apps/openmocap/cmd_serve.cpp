@@ -4,6 +4,10 @@
 
 #include <atomic>
 #include <csignal>
+#include <sched.h>
+
+#include <cerrno>
+#include <cstring>
 #include <iostream>
 
 #include "commands.hpp"
@@ -13,6 +17,18 @@
 #include "openmocap/stream/server.hpp"
 
 namespace omc::cli {
+
+namespace {
+// SCHED_FIFO for a live process on a shared machine: it then preempts
+// batch work (builds, training) instead of queueing behind it. Needs
+// CAP_SYS_NICE; without it the process runs on with a warning.
+void make_realtime(const char* who) {
+  sched_param p{};
+  p.sched_priority = 10;
+  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
+    std::cerr << who << ": --realtime: " << std::strerror(errno) << " (running with normal priority)\n";
+}
+}  // namespace
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -41,6 +57,8 @@ Runner register_serve(CLI::App& app) {
   sub->add_option("--min-visible", o.solve.min_visible, "Frames with fewer usable markers are not solved")
       ->capture_default_str();
   sub->add_option("--json", json_out, "Write the final summary as JSON");
+  static bool realtime = false;
+  sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
   return [] {
     namespace fs = std::filesystem;
     (void)stream::Endpoint::parse(o.bind);  // a typo fails before the model loads
@@ -53,6 +71,7 @@ Runner register_serve(CLI::App& app) {
     o.stop = &g_stop;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
+    if (realtime) make_realtime("serve");
     stream::StreamServer server(m, o);
     std::cerr << fmt::format("serve: listening on {} ({} markers, {} joints, mode {}), model {}\n",
                              server.local().to_string(), m.num_markers(), m.num_joints(), mode, dir.string())

@@ -2,6 +2,10 @@
 // (stream/client.hpp): paced FRAMEs from a take or synthetic, latency report.
 #include <fmt/format.h>
 
+#include <sched.h>
+
+#include <cerrno>
+#include <cstring>
 #include <iostream>
 
 #include "commands.hpp"
@@ -12,6 +16,18 @@
 #include "openmocap/stream/udp.hpp"
 
 namespace omc::cli {
+
+namespace {
+// SCHED_FIFO for a live process on a shared machine: it then preempts
+// batch work (builds, training) instead of queueing behind it. Needs
+// CAP_SYS_NICE; without it the process runs on with a warning.
+void make_realtime(const char* who) {
+  sched_param p{};
+  p.sched_priority = 10;
+  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
+    std::cerr << who << ": --realtime: " << std::strerror(errno) << " (running with normal priority)\n";
+}
+}  // namespace
 
 Runner register_stream_client(CLI::App& app) {
   auto* sub = app.add_subcommand("stream-client", "Send marker frames to `serve` at a fixed rate; report latency");
@@ -40,6 +56,8 @@ Runner register_stream_client(CLI::App& app) {
   sub->add_option("--seed", o.seed, "Seed of --loss/--reorder/synthetic occlusion")->capture_default_str();
   sub->add_option("--json", json_out, "Write the figures as JSON");
   sub->add_flag("--verbose", verbose, "Progress lines on stderr");
+  static bool realtime = false;
+  sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
   return [] {
     namespace fs = std::filesystem;
     (void)stream::Endpoint::parse(o.target);  // a typo fails before the model loads
@@ -53,6 +71,7 @@ Runner register_stream_client(CLI::App& app) {
     const stream::FrameSource src =
         take.empty() ? stream::FrameSource::synthetic(config, 2400, o.rate_hz, occlusion, o.seed)
                      : stream::FrameSource::from_take(take, config);
+    if (realtime) make_realtime("stream-client");
     const stream::ClientReport r = stream::run_client(src, o);
     std::cout << r.to_text();
     if (!json_out.empty()) {
