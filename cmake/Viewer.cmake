@@ -13,12 +13,17 @@ set(OMC_VIEWER_OUT "${CMAKE_BINARY_DIR}/viewer")
 set(_omc_viewer_cpp "${OMC_VIEWER_OUT}/viewer_bundle.cpp")
 file(MAKE_DIRECTORY "${OMC_VIEWER_OUT}")
 
-if(OPENMOCAP_VIEWER)
+# Fuzz builds (build-fuzz) never write pages: no npm ci there.
+set(_omc_viewer_on ${OPENMOCAP_VIEWER})
+if(OPENMOCAP_FUZZ)
+  set(_omc_viewer_on OFF)
+endif()
+if(_omc_viewer_on)
   find_program(OMC_NODE node)
   find_program(OMC_NPM npm)
 endif()
 
-if(OPENMOCAP_VIEWER AND OMC_NODE AND OMC_NPM)
+if(_omc_viewer_on AND OMC_NODE AND OMC_NPM)
   message(STATUS "Viewer: bundling web/viewer with ${OMC_NPM} and ${OMC_NODE}")
   set(OMC_VIEWER_BUNDLED ON)
   set(_stamp "${OMC_VIEWER_OUT}/node_modules/.omc-npm-ci.stamp")
@@ -48,7 +53,7 @@ if(OPENMOCAP_VIEWER AND OMC_NODE AND OMC_NPM)
     COMMENT "viewer: esbuild bundle -> viewer_bundle.cpp"
     VERBATIM)
 else()
-  message(STATUS "Viewer: node/npm not found (or OPENMOCAP_VIEWER=OFF): `openmocap view` is built without its bundle")
+  message(STATUS "Viewer: node/npm not found (or OPENMOCAP_VIEWER=OFF, or a fuzz build): `openmocap view` is built without its bundle")
   set(OMC_VIEWER_BUNDLED OFF)
   set(_omc_viewer_cpp "${OMC_VIEWER_OUT}/viewer_bundle_stub.cpp")
   file(WRITE "${_omc_viewer_cpp}.in" [=[
