@@ -524,6 +524,24 @@ TEST(TakeRun, SfuNeedsAnSfu53Model) {
   EXPECT_TRUE(fs::is_empty(o.out_dir));
 }
 
+TEST(TakeRun, SfuReadsWithAnSfu53Layout) {
+  OMC_REQUIRE_DATA();
+  // With a model of layout sfu53 the take is accepted: every label maps, the
+  // reader's Z-up metres need no conversion.
+  SolverConfig c;
+  c.layout = "sfu53";
+  c.marker_names = MarkerLayout::builtin("sfu53").names();
+  Take t = read_take(test::data_path("markers/real/sfu/0005_JumpRope001.txt"), c);
+  EXPECT_EQ(t.format, "sfu");
+  EXPECT_EQ(t.units, "mm");
+  EXPECT_EQ(t.frames, 953);
+  EXPECT_EQ(t.labels.matched(), 53);
+  EXPECT_TRUE(t.labels.extra.empty());
+  const TakeFrameReport r = normalise_take_frame(t, c.marker_names, c.layout);
+  EXPECT_EQ(r.up, "z") << r.up_reason;
+  EXPECT_EQ(r.scale, 1.0) << r.units_reason;
+}
+
 TEST(TakeRun, LabelMapFileAppliesAndChecksLayout) {
   OMC_REQUIRE_DATA();
   const fs::path dir = test::temp_dir("take_map");
