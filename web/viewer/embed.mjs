@@ -16,6 +16,13 @@ if (bytes.length === 0) {
   console.error(`embed.mjs: ${bundlePath} is empty`);
   process.exit(1);
 }
+// Inside <script>, "<!--" can switch the HTML parser into a state where
+// "</script>" no longer ends the element; the page escapes "</script" but
+// cannot rewrite this one safely, so a bundle that has it is refused.
+if (bytes.includes('<!--')) {
+  console.error(`embed.mjs: ${bundlePath} contains "<!--", which is unsafe inside an inline <script>`);
+  process.exit(1);
+}
 const lines = [];
 let line = '';
 for (const b of bytes) {
