@@ -103,7 +103,7 @@ Runner register_solve(CLI::App& app) {
     }
     std::int64_t vis = 0;
     for (auto v : take.visible) vis += v;
-    std::cout << fmt::format("solved {} ({} frames{}, {} markers of {} matched, {:.1f} % of samples visible) in "
+    std::cout << fmt::format("solved {} ({} frames{}, {} markers of {} matched, {:.2f} % of samples visible) in "
                              "{:.2f} s ({:.0f} frames/s)\n",
                              input, s.frames, first > 0 || frames > 0 ? fmt::format(" from frame {}", first) : "",
                              take.labels.matched(), m.num_markers(),
