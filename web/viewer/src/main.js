@@ -225,7 +225,16 @@ function main() {
   ui.onPlay(() => setPlaying(!playing));
   ui.onSeek((f) => seek(f));
   ui.onSpeed((v) => { speed = v; });
-  ui.onThreshold((m) => { threshold = m; showFrame(shown); });
+  function drawOverview() {
+    const filled = new Float32Array(F), shifted = new Float32Array(F), pts = [], lk = [];
+    for (let f = 0; f < F; f++) {
+      const c = classifyFrame(take, f, threshold, pts, lk);
+      filled[f] = K ? c.filled / K : 0;
+      shifted[f] = K ? c.shifted / K : 0;
+    }
+    ui.drawStrip(filled, shifted, take.valid);
+  }
+  ui.onThreshold((m) => { threshold = m; showFrame(shown); drawOverview(); });
   window.addEventListener('keydown', (e) => {
     if (e.target && e.target.tagName === 'INPUT' && e.target.type !== 'range') return;
     if (e.code === 'Space') { setPlaying(!playing); e.preventDefault(); }
@@ -258,8 +267,9 @@ function main() {
     camera.aspect = w / Math.max(1, h);
     camera.updateProjectionMatrix();
   }
-  window.addEventListener('resize', resize);
+  window.addEventListener('resize', () => { resize(); drawOverview(); });
   resize();
+  drawOverview();
   showFrame(0);
 
   function tick() {

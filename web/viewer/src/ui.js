@@ -30,7 +30,9 @@ html,body{margin:0;height:100%;overflow:hidden;background:${hex(COLORS.backgroun
 #omc-legend .hint{color:#7d869b;font-size:11px;margin-top:6px}
 #omc-bar{position:absolute;left:0;right:0;bottom:0;height:46px;display:flex;align-items:center;gap:10px;padding:0 12px;background:#12151d;border-top:1px solid #2f3547;box-sizing:border-box}
 #omc-bar button{background:#2b3246;color:#e8eaf0;border:1px solid #414a63;border-radius:4px;min-width:64px;height:28px;cursor:pointer}
-#timeline{flex:1;min-width:80px}
+#omc-tl{flex:1;min-width:80px;display:flex;flex-direction:column;gap:1px}
+#omc-strip{width:100%;height:6px;display:block}
+#timeline{width:100%;margin:0}
 #omc-counter{font-variant-numeric:tabular-nums;white-space:nowrap}
 #omc-bar label{white-space:nowrap;color:#b9c0d0}
 #omc-bar input[type=number]{width:52px;background:#1e2433;color:#e8eaf0;border:1px solid #414a63;border-radius:3px}
@@ -88,7 +90,11 @@ export function buildUi(take) {
   }
   const follow = el('input', { id: 'follow', type: 'checkbox' });
   const threshold = el('input', { id: 'threshold', type: 'number', min: '0.1', step: '0.5', value: `${+(take.shiftThreshold * 100).toFixed(2)}` });
-  const bar = el('div', { id: 'omc-bar' }, play, timeline, counter, speed,
+  // Per-frame overview above the slider: how much of each frame was filled
+  // (orange) or shifted (red), and frames the solver could not solve (grey).
+  const strip = el('canvas', { id: 'omc-strip', height: '6', title: 'orange: filled · red: shifted · grey: not solved' });
+  const tl = el('div', { id: 'omc-tl' }, strip, timeline);
+  const bar = el('div', { id: 'omc-bar' }, play, tl, counter, speed,
     el('label', {}, follow, ' follow'),
     ...(take.input ? [el('label', { title: 'an input marker farther than this from its reconstruction is shown as shifted' }, 'shift > ', threshold, ' cm')] : []));
   const tip = el('div', { id: 'omc-tip' });
@@ -104,6 +110,27 @@ export function buildUi(take) {
       const cm = Number(threshold.value);
       if (Number.isFinite(cm) && cm > 0) cb(cm / 100);
     }),
+    drawStrip(filled, shifted, valid) {
+      const w = Math.max(1, Math.floor(strip.clientWidth || 300));
+      strip.width = w;
+      const g = strip.getContext('2d');
+      const F = valid.length;
+      for (let x = 0; x < w; x++) {
+        const f0 = Math.floor((x * F) / w), f1 = Math.max(f0 + 1, Math.floor(((x + 1) * F) / w));
+        let fi = 0, sh = 0, bad = false;
+        for (let f = f0; f < f1 && f < F; f++) {
+          fi = Math.max(fi, filled[f]);
+          sh = Math.max(sh, shifted[f]);
+          bad = bad || !valid[f];
+        }
+        if (bad) g.fillStyle = '#6b7080';
+        else if (sh > 0) g.fillStyle = `rgba(255,59,92,${Math.min(1, 0.3 + 3 * sh)})`;
+        else if (fi > 0) g.fillStyle = `rgba(255,163,26,${Math.min(1, 0.3 + 3 * fi)})`;
+        else g.fillStyle = '#2c5e3a';
+        g.clearRect(x, 0, 1, 6);
+        g.fillRect(x, 0, 1, 6);
+      }
+    },
     setPlaying: (p) => { play.textContent = p ? 'Pause' : 'Play'; },
     setFrame(f, counts, solved) {
       frame.textContent = `${f}`;
