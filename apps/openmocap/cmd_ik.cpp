@@ -144,6 +144,18 @@ Runner register_ik(CLI::App& app) {
                       &take.visible[static_cast<size_t>(f) * K], K);
       }
       r["metrics"] = acc.result().to_json();
+      // Where the orientation error sits (non-leaf joints, as JOE).
+      const auto non_leaf = non_leaf_joints(card.config.parents);
+      Json per = Json::object();
+      for (int j = 0; j < J; ++j) {
+        if (!non_leaf[j]) continue;
+        double e = 0;
+        for (int f = 0; f < F; ++f)
+          e += rotation_error_deg(sol.world_rotations[static_cast<size_t>(f) * J + j].toRotationMatrix(),
+                                  take.gt_rotations[static_cast<size_t>(f) * J + j]);
+        per[subject.skeleton.name(j)] = r4(e / F);
+      }
+      r["joe_per_joint_deg"] = per;
       if (!take.gt_markers.empty()) {
         NeighbourFillOptions no;
         no.max_gap_frames = gap;

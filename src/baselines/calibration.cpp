@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
@@ -162,6 +163,19 @@ double solve_joint(SubjectModel& s, const SubjectModel& tmpl, const Take& take, 
   std::vector<int> layout_count(J, 0);
   for (int k = 0; k < K; ++k)
     for (int j : chain[k]) ++layout_count[j];
+  // Zero-length bones without markers stay at rest, as in IkSolver (else the
+  // root frame's twist about its one real child becomes a free gauge).
+  std::vector<std::uint8_t> locked(J, 0);
+  for (int j = 1; j < J; ++j)
+    locked[j] = sk.offset(j).norm() < 1e-6 &&
+                std::find(s.marker_bone.begin(), s.marker_bone.end(), j) == s.marker_bone.end();
+  for (int n = 0; n < N; ++n)
+    for (int j = 0; j < J; ++j)
+      if (locked[j]) {
+        double* d = &q[(static_cast<size_t>(n) * J + j) * 4];
+        d[0] = 1;
+        d[1] = d[2] = d[3] = 0;
+      }
 
   static ceres::QuaternionManifold manifold;
   ceres::Problem::Options po;
@@ -190,6 +204,7 @@ double solve_joint(SubjectModel& s, const SubjectModel& tmpl, const Take& take, 
         double* qb = &q[(static_cast<size_t>(n) * J + j) * 4];
         if (!qadded[j]) {
           problem.AddParameterBlock(qb, 4, &manifold);
+          if (locked[j]) problem.SetParameterBlockConstant(qb);
           qadded[j] = 1;
         }
         cost->AddParameterBlock(4);
@@ -207,7 +222,7 @@ double solve_joint(SubjectModel& s, const SubjectModel& tmpl, const Take& take, 
       problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_m * inv_sigma), blocks);
     }
     for (int j = 0; j < J; ++j)
-      if (qadded[j] && layout_count[j] < 3)
+      if (qadded[j] && !locked[j])
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<QuatPrior, 3, 4>(new QuatPrior{0.002 * inv_sigma}),
                                  nullptr, &q[(static_cast<size_t>(n) * J + j) * 4]);
   }
@@ -231,6 +246,7 @@ double solve_joint(SubjectModel& s, const SubjectModel& tmpl, const Take& take, 
     }
   if (problem.NumResidualBlocks() == 0) throw Error::in_file(take.source, "calibration: no visible marker in the segment");
 
+  FLAGS_minloglevel = std::max(FLAGS_minloglevel, 2);
   ceres::Solver::Options so;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -292,10 +308,37 @@ SubjectModel from_markers(const SubjectModel& tmpl, const Take& take, const Cali
   frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
 
   const auto t0 = std::chrono::steady_clock::now();
-  // Initial poses: the template's IK, warm-started from frame to frame.
+  // Overall size first: the median ratio of observed to template distances
+  // between visible markers on the same bone (pose-invariant for rigid
+  // markers). A template 25% too tall would otherwise start IK in a wrong
+  // basin and fight the scale prior.
+  double size = 1.0;
+  {
+    std::vector<double> ratios;
+    for (int f : frames)
+      for (int a = 0; a < K; ++a)
+        for (int b = a + 1; b < K; ++b) {
+          if (tmpl.marker_bone[a] != tmpl.marker_bone[b]) continue;
+          const size_t ia = static_cast<size_t>(f) * K + a, ib = static_cast<size_t>(f) * K + b;
+          if (!usable(take.positions[ia], take.visible[ia]) || !usable(take.positions[ib], take.visible[ib])) continue;
+          const double dt = (tmpl.marker_offsets[a] - tmpl.marker_offsets[b]).norm();
+          if (dt < 0.03) continue;
+          ratios.push_back((take.positions[ia] - take.positions[ib]).cast<double>().norm() / dt);
+        }
+    if (ratios.size() >= 5) {
+      std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+      size = std::clamp(ratios[ratios.size() / 2], 0.5, 2.0);
+    }
+  }
+  SubjectModel scaled = tmpl;
+  for (int j = 1; j < scaled.joints(); ++j) scaled.skeleton.set_offset(j, size * tmpl.skeleton.offset(j));
+  for (auto& o2 : scaled.marker_offsets) o2 *= size;
+  const SubjectModel& tmpl0 = tmpl;
+  (void)tmpl0;
+  // Initial poses: the scaled template's IK, warm-started from frame to frame.
   IkOptions io;
   io.max_iterations = 100;
-  IkSolver ik(tmpl, io);
+  IkSolver ik(scaled, io);
   std::vector<IkPose> poses;
   IkPose prev;
   bool have_prev = false;
@@ -313,9 +356,9 @@ SubjectModel from_markers(const SubjectModel& tmpl, const Take& take, const Cali
     prev = r.pose;
     have_prev = true;
   }
-  SubjectModel s = tmpl;
+  SubjectModel s = scaled;
   int iterations = 0;
-  double cost = solve_joint(s, tmpl, take, frames, poses, o, &iterations);
+  double cost = solve_joint(s, scaled, take, frames, poses, o, &iterations);
   int rebound = 0;
   if (o.choose_bones && !tmpl.bone_candidates.empty()) {
     // Re-pick each marker's bone with the solved poses (the one its observed
@@ -326,7 +369,7 @@ SubjectModel from_markers(const SubjectModel& tmpl, const Take& take, const Cali
     for (size_t n = 0; n < poses.size(); ++n) forward_kinematics(s.skeleton, poses[n].local, poses[n].root, fk[n]);
     for (int k = 0; k < K; ++k) {
       double best = 1e300;
-      for (int b : tmpl.bone_candidates[k]) {
+      for (int b : scaled.bone_candidates[k]) {
         Vec3 mean = Vec3::Zero();
         std::vector<Vec3> l;
         for (size_t n = 0; n < poses.size(); ++n) {
@@ -351,9 +394,9 @@ SubjectModel from_markers(const SubjectModel& tmpl, const Take& take, const Cali
     if (rebound > 0) {
       // The offset prior follows the marker onto its new bone: the template
       // offset re-expressed from the template rest pose.
-      SubjectModel t2 = tmpl;
-      const auto rj = tmpl.skeleton.rest_positions();
-      const auto rm = tmpl.rest_markers();
+      SubjectModel t2 = scaled;
+      const auto rj = scaled.skeleton.rest_positions();
+      const auto rm = scaled.rest_markers();
       for (int k = 0; k < K; ++k) {
         t2.marker_bone[k] = s2.marker_bone[k];
         t2.marker_offsets[k] = rm[k] - rj[s2.marker_bone[k]];
@@ -366,7 +409,8 @@ SubjectModel from_markers(const SubjectModel& tmpl, const Take& take, const Cali
   const Json term = s.report.value("termination", Json());
   s.report = Json{{"termination", term}, {"source", "markers"},   {"take", take.source},        {"segment_frames", F},
                   {"solve_frames", static_cast<int>(frames.size())}, {"final_cost", cost},
-                  {"iterations", iterations}, {"bones_repicked", rebound}, {"seconds", secs}};
+                  {"iterations", iterations}, {"bones_repicked", rebound}, {"seconds", secs},
+                  {"template_size", size}};
   s.validate();
   return s;
 }

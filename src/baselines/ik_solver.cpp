@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
@@ -109,6 +110,9 @@ Json IkSolution::flags_json() const {
 }
 
 IkSolver::IkSolver(SubjectModel subject, IkOptions options) : subject_(std::move(subject)), options_(options) {
+  // Ceres reports LM step failures through glog on stderr; a solver's
+  // outcome is in its result, not in log lines.
+  FLAGS_minloglevel = std::max(FLAGS_minloglevel, 2);
   subject_.validate();
   if (options_.robust_scale_m <= 0 || !std::isfinite(options_.robust_scale_m))
     throw Error("ik: robust_scale_m must be positive");
@@ -129,6 +133,13 @@ IkSolver::IkSolver(SubjectModel subject, IkOptions options) : subject_(std::move
     }
     chain_[k] = std::move(c);
   }
+  locked_.assign(J, 0);
+  if (options_.lock_zero_length_bones)
+    for (int j = 1; j < J; ++j) {
+      const bool carries = std::find(subject_.marker_bone.begin(), subject_.marker_bone.end(), j) !=
+                           subject_.marker_bone.end();
+      locked_[j] = sk.offset(j).norm() < 1e-6 && !carries;
+    }
   for (int k = 0; k < K; ++k)
     if (subject_.marker_bone[k] == 0) torso_markers_.push_back(k);
   if (torso_markers_.size() < 3)
@@ -211,6 +222,11 @@ IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<co
   std::vector<double> q(static_cast<size_t>(J) * 4);
   double t[3];
   for (int j = 0; j < J; ++j) to_wxyz(held[j] ? fallback.local[j] : start.local[j], &q[4 * j]);
+  for (int j = 0; j < J; ++j)
+    if (locked_[j]) {
+      held[j] = 1;
+      to_wxyz(Quat::Identity(), &q[4 * j]);
+    }
   const Vec3 t0 = start.root.allFinite() ? start.root : fallback.root;
   for (int a = 0; a < 3; ++a) t[a] = t0[a];
 
@@ -256,7 +272,7 @@ IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<co
   }
   for (int j = 0; j < J; ++j) {
     if (!added[j] || held[j]) continue;
-    if (options_.pose_prior_weight > 0 && layout_subtree_count_[j] < 3) {
+    if (options_.pose_prior_weight > 0) {
       static const double identity[4] = {1, 0, 0, 0};
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<QuatTowards, 3, 4>(
                                    new QuatTowards(identity, options_.pose_prior_weight)),
@@ -278,18 +294,20 @@ IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<co
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  // QR: a joint seen by one or two markers makes J^T J singular, where dense
+  // Cholesky fails and wastes the LM step.
+  so.linear_solver_type = ceres::DENSE_QR;
   so.max_num_iterations = options_.max_iterations;
   so.function_tolerance = options_.function_tolerance;
   so.parameter_tolerance = options_.parameter_tolerance;
-  so.gradient_tolerance = 1e-12;
+  so.gradient_tolerance = 1e-10;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   for (int j = 0; j < J; ++j)
-    if (!added[j]) to_wxyz(fallback.local[j], &q[4 * j]);
+    if (!added[j] && !locked_[j]) to_wxyz(fallback.local[j], &q[4 * j]);
 
   res.pose.local.resize(J);
   bool finite = std::isfinite(summary.final_cost);

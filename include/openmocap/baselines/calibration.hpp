@@ -14,10 +14,16 @@
 //   - the K marker offsets,
 //   - the pose (root translation + local quaternions) of `solve_frames`
 //     frames evenly spaced among the calibration frames,
-// with residuals (FK marker - observed) / marker_sigma_m under a Huber loss
+// after scaling the whole template by the median ratio of observed to
+// template distances between markers on the same bone (the template may be
+// a quarter taller than the subject), with residuals (FK marker - observed)
+// / marker_sigma_m under a Huber loss
 // (visible markers only), priors (offset - template) / offset_sigma_m and
-// (s_j - 1) / scale_sigma, initialised at the template (its offsets, scale
-// 1) and at the template's IK solution of those frames. The priors keep the
+// (s_j - 1) / scale_sigma (s_j relative to the scaled template), initialised
+// at the scaled template and at its IK solution of those frames; then each
+// marker's bone is re-picked among its layout candidates as the one its
+// observed positions move with best (solved poses) and, when one changed,
+// the problem is solved once more. The priors keep the
 // parts the markers cannot see (bones without markers, the split between a
 // bone's length and a marker's offset along it) at the template. Two gauges
 // remain that only the prior fixes (nearest the template): a leaf bone's

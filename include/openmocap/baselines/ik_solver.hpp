@@ -10,8 +10,10 @@
 //     half the angle in rad) per joint and smoothness_weight * (t - t_prev)
 //     for the root, against the previous frame's solution;
 //   - optional pose prior: pose_prior_weight * vec(q) towards the rest pose
-//     (identity) on joints whose subtree has fewer than 3 layout markers
-//     (hands, feet, head: their twist is not seen by the markers).
+//     (identity) on every solved joint: it settles what the markers cannot
+//     see (the twist of a one-child bone such as LHipJoint or Neck against
+//     its child, hands and feet with one or two markers) and costs a
+//     well-seen joint almost nothing (default: 1 rad ~ 2 mm).
 // A weight w on an angle residual means 1 rad costs like w metres of marker
 // error.
 //
@@ -48,8 +50,8 @@ struct IkOptions {
   /// LM iterations per frame.
   int max_iterations = 50;
   /// Ceres function tolerance (relative cost decrease that stops LM).
-  double function_tolerance = 1e-9;
-  double parameter_tolerance = 1e-10;
+  double function_tolerance = 1e-7;
+  double parameter_tolerance = 1e-9;
   /// Start each frame from the previous frame's solution (else from the
   /// cold-start guess: rest pose, root placed and turned by Kabsch).
   bool warm_start = true;
@@ -58,6 +60,11 @@ struct IkOptions {
   double pose_prior_weight = 0.002;
   /// Markers needed on a joint's subtree to solve its rotation.
   int min_segment_markers = 3;
+  /// Hold at the rest pose (identity local rotation) every joint whose own
+  /// offset is zero and that carries no marker: a zero-length bone (CMU
+  /// LHipJoint / RHipJoint) has no segment of its own, and freeing it only
+  /// lets its child's joint centre wander.
+  bool lock_zero_length_bones = true;
 };
 
 /// One frame's pose (the FK input) with the marker offsets of the subject.
@@ -137,6 +144,7 @@ class IkSolver {
   std::vector<int> layout_subtree_count_;   ///< J: markers on the subtree
   std::vector<std::vector<int>> subtree_markers_;  ///< J: marker indices
   std::vector<int> torso_markers_;          ///< cold start
+  std::vector<std::uint8_t> locked_;        ///< J: held at identity
 };
 
 }  // namespace omc
