@@ -18,3 +18,7 @@ endif()
 if(TARGET bench_stream)
   target_link_libraries(bench_stream PRIVATE omc_stream)
 endif()
+# The baselines benchmark needs the Ceres module.
+if(TARGET omc_baselines AND TARGET bench_baselines)
+  target_link_libraries(bench_baselines PRIVATE omc_baselines)
+endif()
