@@ -45,8 +45,9 @@ double r4(double v) { return std::isfinite(v) ? std::round(v * 1e4) / 1e4 : v; }
 Runner register_ik(CLI::App& app) {
   auto* sub = app.add_subcommand("ik", "Optimisation baseline: calibrate the subject, solve every frame by IK (Ceres)");
   static std::string input, model, out, json_out, calibrate = "markers", loss = "huber";
-  static int calib_frames = 240, calib_solve_frames = 40, frames = 0, max_iterations = 50, gap = 30;
-  static double smooth = 0.0, robust_mm = 10.0, prior = 0.002;
+  static int calib_frames = 240, calib_solve_frames = 40, frames = 0, max_iterations = IkOptions{}.max_iterations, gap = 30;
+  static double smooth = 0.0, robust_mm = 10.0, prior = 0.002, tolerance = IkOptions{}.function_tolerance;
+  static int calib_iterations = CalibrationOptions{}.max_iterations;
   sub->add_option("input", input, "Take: .npz (dataset shard or markers) or .c3d")->required();
   sub->add_option("--model", model, "Model folder whose card gives names, layout and the template subject "
                                     "(default models/default)");
@@ -68,6 +69,10 @@ Runner register_ik(CLI::App& app) {
       ->check(CLI::IsMember({"huber", "cauchy", "squared"}));
   sub->add_option("--robust-mm", robust_mm, "Robust loss scale, millimetres")->check(CLI::PositiveNumber);
   sub->add_option("--max-iterations", max_iterations, "LM iterations per frame")->check(CLI::PositiveNumber);
+  sub->add_option("--tolerance", tolerance, "LM stops when the cost falls by less than this fraction")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--calib-iterations", calib_iterations, "Markers calibration: LM iterations of the joint problem")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--fill-gap", gap, "Neighbour fill (reported with ground truth): longest interpolated gap, frames")
       ->check(CLI::NonNegativeNumber);
   return [] {
@@ -88,6 +93,7 @@ Runner register_ik(CLI::App& app) {
       co.source = calibrate == "gt" ? CalibrationOptions::Source::GroundTruth : CalibrationOptions::Source::Markers;
       co.frames = calib_frames;
       co.solve_frames = calib_solve_frames;
+      co.max_iterations = calib_iterations;
       if (co.source == CalibrationOptions::Source::GroundTruth && take.gt_joints.empty())
         throw Error::in_file(input, "ik: --calibrate gt needs a dataset shard with J_t, J_R and M");
       const auto t0 = std::chrono::steady_clock::now();
@@ -102,6 +108,7 @@ Runner register_ik(CLI::App& app) {
     io.smoothness_weight = smooth;
     io.pose_prior_weight = prior;
     io.max_iterations = max_iterations;
+    io.function_tolerance = tolerance;
     const IkSolver ik(subject, io);
     const int F = take.frames, K = take.markers, J = subject.joints();
     std::vector<Vec3> pos(static_cast<size_t>(F) * K);

@@ -47,8 +47,10 @@ struct IkOptions {
   /// logarithmically (Cauchy). 1 cm: above skinning non-rigidity (a few mm)
   /// and far below a swapped or shifted marker (several cm).
   double robust_scale_m = 0.01;
-  /// LM iterations per frame.
-  int max_iterations = 50;
+  /// LM iterations per frame. 20: on the mh test shards (ground-truth
+  /// calibration) JPE is the same at 10, 20 and 50 within 0.04 cm, and a
+  /// warm-started frame rarely needs more; the cap bounds the worst frame.
+  int max_iterations = 20;
   /// Ceres function tolerance (relative cost decrease that stops LM).
   double function_tolerance = 1e-7;
   double parameter_tolerance = 1e-9;
