@@ -283,6 +283,35 @@ TEST(StreamServer, BatchSolvesOutOfOrderFramesInOrderAndFlagsThem) {
   EXPECT_EQ(server.counters()[stat_skipped], 6u);
 }
 
+TEST(StreamServer, ReplyToSendsEverythingToTheGivenAddress) {
+  REQUIRE_MODEL();
+  Peer viewer;  // receives; never sends
+  std::atomic<bool> stop{false};
+  ServerOptions o;
+  o.bind = "127.0.0.1:0";
+  o.reply_to = viewer.sock.local().to_string();
+  o.stop = &stop;
+  StreamServer server(model, o);
+  std::thread th([&] { server.run(); });
+  Peer sender;
+  sender.server = server.local();
+  const FrameSource src = FrameSource::synthetic(model.config(), 4, 240.0, 0.1, 1);
+  sender.send(Labels{3, src.labels});
+  EXPECT_EQ(viewer.wait_for<ModelInfo>().matched, model.num_markers());
+  Frame f;
+  f.session = 3;
+  f.frame = 9;
+  f.visible.assign(src.visible.begin(), src.visible.begin() + src.markers());
+  f.positions.assign(src.positions.begin(), src.positions.begin() + src.markers() * 3);
+  sender.send(f);
+  EXPECT_EQ(viewer.wait_for<Result>().frame, 9u);
+  // Nothing went back to the sender.
+  Endpoint from;
+  EXPECT_LT(sender.sock.receive(sender.buf, from, 100), 0);
+  stop = true;
+  th.join();
+}
+
 TEST(StreamServer, SessionTableIsBounded) {
   REQUIRE_MODEL();
   ServerOptions o;
