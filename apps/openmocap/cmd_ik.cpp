@@ -48,6 +48,7 @@ Runner register_ik(CLI::App& app) {
   static int calib_frames = 240, calib_solve_frames = 40, frames = 0, max_iterations = IkOptions{}.max_iterations, gap = 30;
   static double smooth = 0.0, robust_mm = 10.0, prior = 0.002, tolerance = IkOptions{}.function_tolerance;
   static int calib_iterations = CalibrationOptions{}.max_iterations;
+  static double scale_sigma = CalibrationOptions{}.scale_sigma, offset_sigma_mm = CalibrationOptions{}.offset_sigma_m * 1000;
   sub->add_option("input", input, "Take: .npz (dataset shard or markers) or .c3d")->required();
   sub->add_option("--model", model, "Model folder whose card gives names, layout and the template subject "
                                     "(default models/default)");
@@ -70,6 +71,10 @@ Runner register_ik(CLI::App& app) {
   sub->add_option("--robust-mm", robust_mm, "Robust loss scale, millimetres")->check(CLI::PositiveNumber);
   sub->add_option("--max-iterations", max_iterations, "LM iterations per frame")->check(CLI::PositiveNumber);
   sub->add_option("--tolerance", tolerance, "LM stops when the cost falls by less than this fraction")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--calib-scale-sigma", scale_sigma, "Markers calibration: prior spread of a bone's scale")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--calib-offset-sigma-mm", offset_sigma_mm, "Markers calibration: prior spread of a marker offset, mm")
       ->check(CLI::PositiveNumber);
   sub->add_option("--calib-iterations", calib_iterations, "Markers calibration: LM iterations of the joint problem")
       ->check(CLI::PositiveNumber);
@@ -94,6 +99,8 @@ Runner register_ik(CLI::App& app) {
       co.frames = calib_frames;
       co.solve_frames = calib_solve_frames;
       co.max_iterations = calib_iterations;
+      co.scale_sigma = scale_sigma;
+      co.offset_sigma_m = offset_sigma_mm / 1000.0;
       if (co.source == CalibrationOptions::Source::GroundTruth && take.gt_joints.empty())
         throw Error::in_file(input, "ik: --calibrate gt needs a dataset shard with J_t, J_R and M");
       const auto t0 = std::chrono::steady_clock::now();
