@@ -10,6 +10,7 @@
 #include "openmocap/core/json.hpp"
 #if OPENMOCAP_HAVE_TORCH
 #include "openmocap/solver/take_solve.hpp"
+#include "openmocap/train/baseline_training.hpp"
 #include "openmocap/train/evaluation.hpp"
 #endif
 
@@ -35,9 +36,9 @@ Runner register_eval(CLI::App& app) {
     if (!std::filesystem::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "eval: no solver model here (model.json + model.npz); train one with "
                                          "`openmocap train` or pass --model");
-    const SolverModel m = SolverModel::load(dir);
     std::vector<std::filesystem::path> dirs(data.begin(), data.end());
-    Json r = evaluate_datasets(m, dirs, o);
+    // Dispatches on the card's extra.arch (the solver or a learned baseline).
+    Json r = evaluate_model_dir(dir, dirs, o);
     r["model"] = dir.string();
     if (json_out == "-") {
       std::cout << r.dump(2) << "\n";

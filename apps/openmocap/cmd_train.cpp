@@ -65,6 +65,16 @@ Runner register_train(CLI::App& app) {
       ->check(CLI::IsMember({"position", "rotation", "both"}));
   sub->add_flag("--resume", o.resume, "Continue from the checkpoint in --out");
   sub->add_option("--init", init, "Start from the weights of a model folder (architecture from its card)");
+  sub->add_option("--arch", o.arch,
+                  "openmocap (the solver), denoiser (Holden 2018 MLP), no-chain or coupled (ablations); "
+                  "see docs/RESULTS.md \"Learned baselines and ablations\"")
+      ->check(CLI::IsMember({"openmocap", "denoiser", "no-chain", "coupled"}));
+  sub->add_option("--dense-width", o.dense_width, "denoiser: width of the residual dense blocks")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--dense-blocks", o.dense_blocks, "denoiser: residual dense blocks")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--layer-norm", o.dense_layer_norm, "denoiser: LayerNorm before each block's Linear");
+  sub->add_option("--head-hidden", o.head_hidden, "no-chain: hidden width of the joint MLP head")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--width", o.width, "Token width")->check(CLI::PositiveNumber);
   sub->add_option("--depth", o.depth, "Attention blocks of the position net")->check(CLI::NonNegativeNumber);
   sub->add_option("--rot-depth", o.rot_depth, "Attention blocks of the rotation net")->check(CLI::NonNegativeNumber);

@@ -66,7 +66,7 @@ struct PerJoint {
   std::int64_t frames = 0;
 };
 
-std::int64_t eval_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames_in,
+std::int64_t eval_frames(const BatchSolver& solve, const Shard& s, const std::vector<int>& frames_in,
                          MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
                          std::int64_t* skipped, int batch, PerJoint* pj) {
   const int K = s.markers, J = s.joints;
@@ -74,7 +74,6 @@ std::int64_t eval_frames(const SolverModel& model, const Shard& s, const std::ve
   if (frames.empty())
     for (int f = 0; f < s.frames; ++f) frames.push_back(f);
   batch = std::max(1, batch);
-  SolverModel::Workspace ws;
   std::vector<SolverModel::Output> out;
   std::vector<Vec3f> m;
   std::vector<std::uint8_t> vis;
@@ -94,7 +93,7 @@ std::int64_t eval_frames(const SolverModel& model, const Shard& s, const std::ve
                           : Vec3f(NAN, NAN, NAN);
       }
     }
-    model.solve_batch(m.data(), vis.data(), n, out, ws);
+    solve(m.data(), vis.data(), n, out);
     for (int i = 0; i < n; ++i) {
       const int f = frames[b0 + i];
       const auto& o = out[i];
@@ -136,18 +135,37 @@ std::int64_t eval_frames(const SolverModel& model, const Shard& s, const std::ve
   return added;
 }
 
+
+/// The Eigen solver as a BatchSolver (one workspace per call site).
+BatchSolver model_solver(const SolverModel& model) {
+  auto ws = std::make_shared<SolverModel::Workspace>();
+  return [&model, ws](const Vec3f* m, const std::uint8_t* v, int n, std::vector<SolverModel::Output>& out) {
+    model.solve_batch(m, v, n, out, *ws);
+  };
+}
+
 }  // namespace
+
+std::int64_t evaluate_shard_frames(const BatchSolver& solver, const Shard& s, const std::vector<int>& frames,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped, int batch) {
+  return eval_frames(solver, s, frames, all, frame_buckets, skipped, batch, nullptr);
+}
 
 std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames,
                                    MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
                                    std::int64_t* skipped, int batch) {
-  return eval_frames(model, s, frames, all, frame_buckets, skipped, batch, nullptr);
+  return eval_frames(model_solver(model), s, frames, all, frame_buckets, skipped, batch, nullptr);
 }
 
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options) {
+  return evaluate_datasets(model.config(), model_solver(model), data, options);
+}
+
+Json evaluate_datasets(const SolverConfig& c, const BatchSolver& solver, const std::vector<std::filesystem::path>& data,
+                       const EvalOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
-  const auto& c = model.config();
   struct Item {
     const ShardReader* reader;
     int index;
@@ -194,7 +212,7 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
     const int b = sequence_bucket(occ);
     MetricsAccumulator one(c.parents);
     std::int64_t sk = 0;
-    eval_frames(model, s, frames, one, &frm, &sk, options.batch, &pj);
+    eval_frames(solver, s, frames, one, &frm, &sk, options.batch, &pj);
     skipped += sk;
     all.merge(one);
     seq[b].merge(one);

@@ -22,6 +22,8 @@
 #include "openmocap/markers/marker_layout.hpp"
 #include "openmocap/solver/alignment.hpp"
 #include "openmocap/solver/solver_model.hpp"
+#include "openmocap/train/baseline_nets.hpp"
+#include "openmocap/train/baseline_training.hpp"
 #include "openmocap/train/evaluation.hpp"
 #include "openmocap/train/nets.hpp"
 
@@ -91,6 +93,8 @@ std::string TrainSummary::text() const {
 TrainSummary run_training(const TrainOptions& o) {
   using clock = std::chrono::steady_clock;
   const auto t_start = clock::now();
+  train::check_arch(o.arch, "train");
+  if (o.arch != "openmocap") return run_baseline_training(o);
   if (o.data.empty()) throw Error("train: no --data folder");
   if (o.out.empty()) throw Error("train: no --out folder");
   if (o.stage != "position" && o.stage != "rotation" && o.stage != "both")
@@ -370,7 +374,8 @@ TrainSummary run_training(const TrainOptions& o) {
     card.command = o.command;
     card.training_time_s = seconds;
     card.metrics = Json{{"val", last_val}, {"best_val", best_val}};
-    card.extra = Json{{"stage", o.stage},
+    card.extra = Json{{"arch", "openmocap"},
+                      {"stage", o.stage},
                       {"steps", step},
                       {"samples", samples},
                       {"epochs", epoch},

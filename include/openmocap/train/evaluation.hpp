@@ -8,6 +8,7 @@
 // rest to "<5%") and in per-frame buckets of the frame's occluded fraction.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,15 @@ std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& shard,
                                    MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
                                    std::int64_t* skipped = nullptr, int batch = 256);
 
+/// Any solver of raw frames with SolverModel::solve_batch's contract
+/// (markers[f * K + k], NaN or visible 0 = missing; out resized to frames):
+/// the learned baselines evaluate through this.
+using BatchSolver = std::function<void(const Vec3f* markers, const std::uint8_t* visible, int frames,
+                                       std::vector<SolverModel::Output>& out)>;
+std::int64_t evaluate_shard_frames(const BatchSolver& solver, const Shard& shard, const std::vector<int>& frames,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped = nullptr, int batch = 256);
+
 struct EvalOptions {
   std::string split = "test";     ///< train | val | test | all
   int max_frames_per_shard = 0;   ///< 0: every frame; else evenly spaced frames
@@ -57,6 +67,10 @@ struct EvalOptions {
 /// Throws omc::Error when the split has no shard.
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options);
+
+/// The same for any solver; `config` gives the names and parents it solves for.
+Json evaluate_datasets(const SolverConfig& config, const BatchSolver& solver,
+                       const std::vector<std::filesystem::path>& data, const EvalOptions& options);
 
 /// A few lines for the terminal from evaluate_datasets' JSON.
 std::string evaluation_text(const Json& result);

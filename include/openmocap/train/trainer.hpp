@@ -35,6 +35,16 @@ struct TrainOptions {
   /// a position-stage model, or fine-tuning models/default).
   std::filesystem::path init;
 
+  /// openmocap (the solver) | denoiser | no-chain | coupled: the learned
+  /// baselines and ablations (train/baseline_nets.hpp), trained by
+  /// run_baseline_training with the same data, sampling, augmentation and
+  /// optimiser; recorded in the card as extra.arch.
+  std::string arch = "openmocap";
+  int dense_width = 512;    ///< denoiser: width of the residual dense blocks
+  int dense_blocks = 4;     ///< denoiser: residual blocks
+  bool dense_layer_norm = false;  ///< denoiser: LayerNorm in each block
+  int head_hidden = 256;    ///< no-chain: hidden width of the joint MLP head
+
   // Architecture (SolverConfig).
   int width = 96, depth = 4, heads = 4, rot_depth = 3, mlp_ratio = 2;
   bool use_joint_tokens = true;

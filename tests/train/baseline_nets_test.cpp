@@ -1,0 +1,300 @@
+// Learned baselines and ablations (train/baseline_nets.hpp,
+// train/baseline_training.hpp): shapes, the occlusion mechanism of each
+// architecture, short trainings that lower the loss, save -> eval round
+// trip, the card's arch and the refusal of an unknown one.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "openmocap/core/assets.hpp"
+#include "openmocap/core/error.hpp"
+#include "openmocap/core/file.hpp"
+#include "openmocap/core/json.hpp"
+#include "openmocap/dataset/synth.hpp"
+#include "openmocap/train/baseline_nets.hpp"
+#include "openmocap/train/baseline_training.hpp"
+#include "test_data.hpp"
+
+namespace omc {
+namespace {
+
+namespace fs = std::filesystem;
+using train::ArchNets;
+
+class TorchThreads : public ::testing::Environment {
+ public:
+  void SetUp() override { torch::set_num_threads(1); }
+};
+const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new TorchThreads);
+
+SolverConfig small_config(int K = 10, int J = 6) {
+  SolverConfig c;
+  c.width = 16;
+  c.depth = 1;
+  c.heads = 2;
+  c.mlp_ratio = 2;
+  c.rot_depth = 1;
+  c.layout = "synthetic";
+  for (int k = 0; k < K; ++k) c.marker_names.push_back("M" + std::to_string(k));
+  for (int j = 0; j < J; ++j) {
+    c.joint_names.push_back("J" + std::to_string(j));
+    c.parents.push_back(j == 0 ? -1 : (j - 1) / 2);
+  }
+  c.reference_indices = {0, 1, 2, 3, 4, 5};
+  std::mt19937 rng(17);
+  std::normal_distribution<double> n(0, 0.3);
+  for (int k = 0; k < K; ++k) c.rest_markers.emplace_back(n(rng), n(rng), 0.8 * n(rng));
+  return c;
+}
+
+train::ArchOptions small_options() {
+  train::ArchOptions o;
+  o.dense_width = 32;
+  o.dense_blocks = 2;
+  o.head_hidden = 24;
+  return o;
+}
+
+const std::vector<std::string> kArchs = {"denoiser", "no-chain", "coupled"};
+
+double max_abs(const torch::Tensor& a, const torch::Tensor& b) { return (a - b).abs().max().item<double>(); }
+
+TEST(BaselineNets, ForwardShapesOfEveryArch) {
+  const auto c = small_config();
+  for (const auto& arch : kArchs) {
+    torch::manual_seed(1);
+    ArchNets n = train::make_arch_nets(arch, c, small_options());
+    EXPECT_FALSE(n.parameters().empty()) << arch;
+    auto m = torch::randn({5, 10, 3}) * 0.3;
+    auto v = torch::rand({5, 10}) > 0.3;
+    auto o = n.forward(m, v);
+    EXPECT_EQ(o.markers.sizes(), (std::vector<int64_t>{5, 10, 3})) << arch;
+    EXPECT_EQ(o.joints.sizes(), (std::vector<int64_t>{5, 6, 3})) << arch;
+    EXPECT_EQ(o.rotations.sizes(), (std::vector<int64_t>{5, 6, 3, 3})) << arch;
+    // Proper rotations.
+    auto RtR = torch::matmul(o.rotations.transpose(-2, -1), o.rotations);
+    EXPECT_LT(max_abs(RtR, torch::eye(3).expand_as(RtR)), 1e-4) << arch;
+    // World frame solve: finite, and a frame with no marker is flagged.
+    auto w = m + torch::tensor({1.f, 2.f, 0.9f});
+    auto v2 = v.clone();
+    v2[2].fill_(false);
+    auto s = train::solve(n, w, v2);
+    EXPECT_TRUE(torch::isfinite(s.joints).all().item<bool>()) << arch;
+    EXPECT_FALSE(s.valid[2].item<bool>()) << arch;
+    EXPECT_TRUE(s.valid[0].item<bool>()) << arch;
+  }
+  // The coupled net has depth + rot_depth blocks, the no-chain its own
+  // rotation net.
+  EXPECT_EQ(train::make_arch_nets("coupled", c).coupled->blocks->size(), 2u);
+  EXPECT_TRUE(train::make_arch_nets("no-chain", c).rotation);
+  EXPECT_THROW(train::make_arch_nets("openmocap", c), Error);
+  EXPECT_THROW(train::make_arch_nets("bogus", c), Error);
+}
+
+TEST(BaselineNets, OccludedValuesAreIgnoredAndTheMaskMatters) {
+  const auto c = small_config();
+  torch::manual_seed(2);
+  auto m = torch::randn({3, 10, 3}) * 0.3;
+  auto v = torch::ones({3, 10}, torch::kBool);
+  v.index_put_({torch::indexing::Slice(), 4}, false);
+  auto m2 = m.clone();
+  m2.index_put_({torch::indexing::Slice(), 4}, 7.0);  // garbage where occluded
+  for (const auto& arch : kArchs) {
+    torch::manual_seed(3);
+    ArchNets n = train::make_arch_nets(arch, c, small_options());
+    n.train(false);
+    torch::NoGradGuard ng;
+    auto a = n.forward(m, v), b = n.forward(m2, v);
+    EXPECT_EQ(max_abs(a.joints, b.joints), 0.0) << arch;
+    EXPECT_EQ(max_abs(a.rotations, b.rotations), 0.0) << arch;
+    // Marking the marker visible (same values) changes the output: the
+    // visibility channel (denoiser) or the occluded token (others) is used.
+    auto all = torch::ones({3, 10}, torch::kBool);
+    auto d = n.forward(m, all);
+    EXPECT_GT(max_abs(a.joints, d.joints), 1e-6) << arch;
+  }
+  // Denoiser: the input is exactly [markers zeroed where occluded | mask]:
+  // an occluded marker at the origin with mask 0 differs from a visible one
+  // at the origin only through the mask channel.
+  {
+    torch::manual_seed(4);
+    ArchNets n = train::make_arch_nets("denoiser", c, small_options());
+    torch::NoGradGuard ng;
+    auto z = m.clone();
+    z.index_put_({torch::indexing::Slice(), 4}, 0.0);
+    auto all = torch::ones({3, 10}, torch::kBool);
+    auto a = n.denoiser->forward(z, v), b = n.denoiser->forward(z, all);
+    const auto K = 10;
+    // By hand: in([markers zeroed | mask]) -> x += relu(fc(x)) -> head(relu(x)).
+    auto x = n.denoiser->in(torch::cat({z.reshape({3, 3 * K}), v.to(torch::kFloat)}, 1));
+    for (const auto& fc : *n.denoiser->fcs) x = x + torch::relu(fc->as<torch::nn::LinearImpl>()->forward(x));
+    auto y = n.denoiser->head(torch::relu(x));
+    EXPECT_LT(max_abs(y.slice(1, 3 * K, 3 * K + 3 * 6).reshape({3, 6, 3}), a.joints), 1e-6);
+    EXPECT_LT(max_abs(y.slice(1, 0, 3 * K).reshape({3, K, 3}), a.markers), 1e-6);
+    EXPECT_GT(max_abs(a.joints, b.joints), 1e-6);
+  }
+  // No-chain and coupled: changing the occluded token changes the outputs
+  // of frames with an occluded marker only.
+  for (const std::string arch : {"no-chain", "coupled"}) {
+    torch::manual_seed(5);
+    ArchNets n = train::make_arch_nets(arch, c, small_options());
+    torch::NoGradGuard ng;
+    auto vv = v.clone();
+    vv[0].fill_(true);  // frame 0 fully visible
+    auto a = n.forward(m, vv);
+    auto& tok = arch == "no-chain" ? n.no_chain->occluded_token : n.coupled->occluded_token;
+    tok.add_(torch::randn_like(tok));
+    auto b = n.forward(m, vv);
+    EXPECT_EQ(max_abs(a.joints[0], b.joints[0]), 0.0) << arch;
+    EXPECT_GT(max_abs(a.joints[1], b.joints[1]), 1e-6) << arch;
+  }
+}
+
+// The trainer's fixture: three copies of the built-in walk (train / val /
+// test), procedural bodies, 30 frames.
+const fs::path& tiny_dataset() {
+  static const fs::path dir = [] {
+    const fs::path root = test::temp_dir("baseline_data");
+    std::vector<fs::path> motions;
+    for (const char* name : {"walk_a", "walk_b", "walk_c"}) {
+      fs::copy_file(assets_dir() / "motions" / "walk.bvh", root / (std::string(name) + ".bvh"));
+      motions.push_back(root / (std::string(name) + ".bvh"));
+    }
+    SynthOptions o;
+    o.motions = motions;
+    o.out = root / "data";
+    o.body = BodyKind::Procedural;
+    o.max_frames = 30;
+    o.shapes = 1;
+    o.seed = 3;
+    o.progress = false;
+    o.warn = [](const std::string&) {};
+    run_synth(o);
+    return o.out;
+  }();
+  return dir;
+}
+
+TrainOptions tiny_options(const fs::path& out, const std::string& arch) {
+  TrainOptions o;
+  o.arch = arch;
+  o.data = {tiny_dataset()};
+  o.out = out;
+  o.width = 16;
+  o.depth = 1;
+  o.rot_depth = 1;
+  o.heads = 2;
+  o.dense_width = 64;
+  o.dense_blocks = 2;
+  o.head_hidden = 32;
+  o.batch = 16;
+  o.epoch_steps = 8;
+  o.epochs = 3;
+  o.warmup_steps = 2;
+  o.lr = 2e-3;
+  o.val_frames = 10;
+  o.threads = 1;
+  o.progress = false;
+  o.seed = 7;
+  return o;
+}
+
+std::vector<double> csv_losses(const fs::path& p) {
+  std::vector<double> out;
+  const std::string text = read_file(p);
+  for (const auto lv : split_lines(text)) {
+    const std::string line(lv);
+    if (line.empty() || line.rfind("step", 0) == 0) continue;
+    // step,epoch,lr,samples,seconds,loss,...
+    size_t pos = 0;
+    for (int i = 0; i < 5; ++i) pos = line.find(',', pos) + 1;
+    out.push_back(std::stod(line.substr(pos)));
+  }
+  return out;
+}
+
+TEST(BaselineTraining, EveryArchLowersTheLossAndRecordsItsArch) {
+  for (const auto& arch : kArchs) {
+    const fs::path out = test::temp_dir("baseline_train_" + arch);
+    const TrainSummary s = run_training(tiny_options(out, arch));
+    EXPECT_EQ(s.steps, 24) << arch;
+    const auto losses = csv_losses(out / "log.csv");
+    ASSERT_EQ(losses.size(), 3u) << arch;
+    EXPECT_LT(losses.back(), losses.front()) << arch;
+    EXPECT_TRUE(s.val.contains("jpe_cm")) << arch;
+    const ModelCard card = read_model_files(out / "model").card;
+    EXPECT_EQ(card.extra["arch"], arch);
+    EXPECT_EQ(train::card_arch(card, "model.json"), arch);
+    EXPECT_EQ(card.extra["arch_options"]["dense_width"], 64);
+    // The Eigen solver does not pretend to load it.
+    EXPECT_THROW(SolverModel::load(out / "model"), Error) << arch;
+  }
+}
+
+TEST(BaselineTraining, BadOptionsAreRefused) {
+  TrainOptions o = tiny_options(test::temp_dir("baseline_bad"), "bogus");
+  EXPECT_THROW(run_training(o), Error);
+  o.arch = "denoiser";
+  o.stage = "position";
+  EXPECT_THROW(run_training(o), Error);
+  o.stage = "both";
+  o.resume = true;
+  EXPECT_THROW(run_training(o), Error);
+}
+
+TEST(BaselineEval, SaveThenEvalMatchesInMemoryAndUnknownArchIsRefused) {
+  // The layout and skeleton of the fixture, from a one-epoch run.
+  TrainOptions t = tiny_options(test::temp_dir("baseline_cfg"), "denoiser");
+  t.epochs = 1;
+  t.epoch_steps = 1;
+  run_training(t);
+  const SolverConfig cfg = read_model_files(t.out / "model").card.config;
+  EvalOptions eo;
+  eo.split = "val";
+  eo.progress = false;
+  eo.max_frames_per_shard = 12;
+  fs::path denoiser_dir;
+  for (const auto& arch : kArchs) {
+    torch::manual_seed(11);
+    ArchNets n = train::make_arch_nets(arch, cfg, small_options());
+    n.train(false);
+    BatchSolver solver = [&](const Vec3f* m, const std::uint8_t* v, int f, std::vector<SolverModel::Output>& out) {
+      train::solve_frames(n, m, v, f, out);
+    };
+    const Json mem = evaluate_datasets(cfg, solver, {tiny_dataset()}, eo);
+    const fs::path dir = test::temp_dir("baseline_rt_" + arch);
+    train::save_arch_model(dir, n, ModelCard{});
+    if (arch == "denoiser") denoiser_dir = dir;
+    const Json disk = evaluate_model_dir(dir, {tiny_dataset()}, eo);
+    EXPECT_EQ(disk["arch"], arch);
+    ASSERT_TRUE(mem["jpe_cm"].is_number()) << arch;
+    EXPECT_GT(mem["frames"].get<int>(), 0);
+    EXPECT_EQ(mem["frames"], disk["frames"]) << arch;
+    EXPECT_NEAR(mem["jpe_cm"].get<double>(), disk["jpe_cm"].get<double>(), 1e-9) << arch;
+    EXPECT_NEAR(mem["joe_deg"].get<double>(), disk["joe_deg"].get<double>(), 1e-9) << arch;
+    EXPECT_NEAR(mem["marker_occluded_cm"].get<double>(), disk["marker_occluded_cm"].get<double>(), 1e-9) << arch;
+    EXPECT_EQ(mem["per_joint"].size(), static_cast<size_t>(cfg.num_joints()));
+  }
+  // An unknown arch in the card: one clear error naming the card.
+  const fs::path dir = denoiser_dir;
+  Json card = load_json(model_card_path(dir));
+  card["extra"]["arch"] = "transformer-xl";
+  save_json(model_card_path(dir), card);
+  try {
+    evaluate_model_dir(dir, {tiny_dataset()}, eo);
+    FAIL() << "no error for an unknown arch";
+  } catch (const Error& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("transformer-xl"), std::string::npos) << w;
+    EXPECT_NE(w.find("model.json"), std::string::npos) << w;
+  }
+  // A missing parameter is named.
+  card["extra"]["arch"] = "coupled";
+  save_json(model_card_path(dir), card);
+  EXPECT_THROW(evaluate_model_dir(dir, {tiny_dataset()}, eo), Error);
+  // No arch in the card = the shipped solver's convention.
+  EXPECT_EQ(train::card_arch(ModelCard{}, "x"), "openmocap");
+}
+
+}  // namespace
+}  // namespace omc
