@@ -44,7 +44,7 @@ double r4(double v) { return std::isfinite(v) ? std::round(v * 1e4) / 1e4 : v; }
 
 Runner register_ik(CLI::App& app) {
   auto* sub = app.add_subcommand("ik", "Optimisation baseline: calibrate the subject, solve every frame by IK (Ceres)");
-  static std::string input, model, out, json_out, calibrate = "markers", loss = "huber";
+  static std::string input, model, out, json_out, calibrate = "markers", loss = "huber", bones_from;
   static int calib_frames = 240, calib_solve_frames = 40, frames = 0, max_iterations = IkOptions{}.max_iterations, gap = 30;
   static double smooth = 0.0, robust_mm = 10.0, prior = 0.002, tolerance = IkOptions{}.function_tolerance;
   static int calib_iterations = CalibrationOptions{}.max_iterations;
@@ -76,6 +76,9 @@ Runner register_ik(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--calib-offset-sigma-mm", offset_sigma_mm, "Markers calibration: prior spread of a marker offset, mm")
       ->check(CLI::PositiveNumber);
+  sub->add_option("--bones-from", bones_from,
+                  "Markers calibration: take each marker's bone from the ground-truth calibration of this other "
+                  "shard (a training shard: the layout's bone table; else the layout's first listed segment)");
   sub->add_option("--calib-iterations", calib_iterations, "Markers calibration: LM iterations of the joint problem")
       ->check(CLI::PositiveNumber);
   sub->add_option("--fill-gap", gap, "Neighbour fill (reported with ground truth): longest interpolated gap, frames")
@@ -89,7 +92,15 @@ Runner register_ik(CLI::App& app) {
     Take take = read_take(input, card.config);
     truncate(take, frames);
     if (take.frames == 0) throw Error::in_file(input, "ik: the take has no frame");
-    const SubjectModel tmpl = subject_from_model_card(dir);
+    SubjectModel tmpl = subject_from_model_card(dir);
+    if (!bones_from.empty()) {
+      const Take ref = read_take(bones_from, card.config);
+      if (ref.gt_joints.empty())
+        throw Error::in_file(bones_from, "ik: --bones-from needs a dataset shard with J_t, J_R and M");
+      CalibrationOptions g;
+      g.source = CalibrationOptions::Source::GroundTruth;
+      tmpl = with_marker_bones(tmpl, calibrate_subject(tmpl, ref, g).marker_bone);
+    }
 
     SubjectModel subject = tmpl;
     double calib_seconds = 0;
@@ -134,6 +145,8 @@ Runner register_ik(CLI::App& app) {
            {"flagged_frames", sol.flagged_frames},
            {"bone_lengths", Json::object()}};
     for (int j = 1; j < J; ++j) r["bone_lengths"][subject.skeleton.name(j)] = r4(subject.skeleton.offset(j).norm());
+    r["subject"] = subject_to_json(subject);
+    r["subject"].erase("report");
     double mean_iter = 0, mean_cost = 0;
     for (int f = 0; f < F; ++f) {
       mean_iter += sol.iterations[f];

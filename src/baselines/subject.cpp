@@ -122,6 +122,22 @@ SubjectModel subject_from_model_card(const std::filesystem::path& model_dir) {
   return s;
 }
 
+SubjectModel with_marker_bones(const SubjectModel& s, const std::vector<int>& bones) {
+  s.validate();
+  if (static_cast<int>(bones.size()) != s.markers())
+    throw Error("subject: " + std::to_string(bones.size()) + " bones for " + std::to_string(s.markers()) + " markers");
+  SubjectModel r = s;
+  const auto rj = s.skeleton.rest_positions();
+  const auto rm = s.rest_markers();
+  for (int k = 0; k < s.markers(); ++k) {
+    if (bones[k] < 0 || bones[k] >= s.joints())
+      throw Error("subject: bone " + std::to_string(bones[k]) + " of marker " + s.marker_names[k] + " out of range");
+    r.marker_bone[k] = bones[k];
+    r.marker_offsets[k] = rm[k] - rj[bones[k]];
+  }
+  return r;
+}
+
 Json subject_to_json(const SubjectModel& s) {
   Json parents = Json::array(), offsets = Json::array(), lengths = Json::array(), bones = Json::array(),
        moff = Json::array();

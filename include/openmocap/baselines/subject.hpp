@@ -65,6 +65,13 @@ SubjectModel subject_from_rest(const std::vector<std::string>& joint_names, cons
 /// omc::Error naming the card when something is missing.
 SubjectModel subject_from_model_card(const std::filesystem::path& model_dir);
 
+/// `s` with marker k moved onto bone `bones[k]`, its offset re-expressed
+/// from the rest pose (rest marker - rest joint of the new bone). Used to
+/// give a marker-only calibration the layout's bone table learned elsewhere
+/// (e.g. the bones ground-truth calibration picks on a training shard).
+/// Throws omc::Error when sizes or indices disagree.
+SubjectModel with_marker_bones(const SubjectModel& s, const std::vector<int>& bones);
+
 /// JSON: joint_names, parents, offsets, bone_lengths, marker_names,
 /// marker_bone (names), marker_offsets, report.
 Json subject_to_json(const SubjectModel& s);
