@@ -144,3 +144,23 @@ TEST(Calibration, BadInputIsAnError) {
 
 }  // namespace
 }  // namespace omc
+
+namespace omc {
+namespace {
+
+TEST(Subject, WithMarkerBonesKeepsTheRestMarkers) {
+  const SubjectModel s = test::synthetic_subject(4);
+  std::vector<int> bones = s.marker_bone;
+  bones[0] = s.skeleton.index_of("Spine");
+  const SubjectModel m = with_marker_bones(s, bones);
+  EXPECT_EQ(m.marker_bone[0], bones[0]);
+  const auto a = s.rest_markers(), b = m.rest_markers();
+  for (size_t k = 0; k < a.size(); ++k) EXPECT_LT((a[k] - b[k]).norm(), 1e-12);
+  bones[1] = 99;
+  EXPECT_THROW(with_marker_bones(s, bones), Error);
+  bones.pop_back();
+  EXPECT_THROW(with_marker_bones(s, bones), Error);
+}
+
+}  // namespace
+}  // namespace omc
