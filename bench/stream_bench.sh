@@ -55,14 +55,15 @@ echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
 python3 - "$out" "$rates" "$modes" <<'PY'
 import json, sys
 out, rates, modes = sys.argv[1], sys.argv[2].split(), sys.argv[3].split()
-print("| mode | rate Hz | sent | results/s | e2e p50 | p90 | p99 | max (ms) | server p50 | p99 (ms) | lost | late | mean batch |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| mode | rate Hz | sent | results/s | e2e p50 | p90 | p99 | max (ms) | send->result p99 | server p50 | p99 (ms) | pacing lag max | lost | late | mean batch |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for mode in modes:
     for rate in rates:
         c = json.load(open(f"{out}/client_{mode}_{rate}.json"))
         s = json.load(open(f"{out}/serve_{mode}_{rate}.json"))
         e, sv = c["e2e_latency"], c["server_latency"]
         print(f"| {mode} | {rate} | {c['sent']} | {c['results_per_s']:.1f} | {e['p50_ms']:.2f} | {e['p90_ms']:.2f} | "
-              f"{e['p99_ms']:.2f} | {e['max_ms']:.2f} | {sv['p50_ms']:.2f} | {sv['p99_ms']:.2f} | {c['lost']} | "
+              f"{e['p99_ms']:.2f} | {e['max_ms']:.2f} | {c['send_to_result_latency']['p99_ms']:.2f} | {sv['p50_ms']:.2f} | "
+              f"{sv['p99_ms']:.2f} | {c['send_lag']['max_ms']:.2f} | {c['lost']} | "
               f"{c['late_results']} | {s['mean_batch']:.2f} |")
 PY

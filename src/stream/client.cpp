@@ -105,6 +105,7 @@ Json ClientReport::to_json() const {
          {"results_per_s", results_per_s},
          {"e2e_latency", e2e.to_json()},
          {"server_latency", server.to_json()},
+         {"send_to_result_latency", send_to_result.to_json()},
          {"send_lag", send_lag.to_json()}};
   if (server_stats) {
     Json c = Json::object();
@@ -121,6 +122,8 @@ std::string ClientReport::to_text() const {
       sent, frames, send_rate_hz, not_sent_loss, reordered, results, valid_results, results_per_s);
   s += fmt::format("  end-to-end latency ms (capture -> result): p50 {:.3f} p90 {:.3f} p99 {:.3f} max {:.3f}\n",
                    e2e.p50_ms, e2e.p90_ms, e2e.p99_ms, e2e.max_ms);
+  s += fmt::format("  send -> result latency ms:                p50 {:.3f} p90 {:.3f} p99 {:.3f} max {:.3f}\n",
+                   send_to_result.p50_ms, send_to_result.p90_ms, send_to_result.p99_ms, send_to_result.max_ms);
   s += fmt::format("  server latency ms (receive -> sent):      p50 {:.3f} p90 {:.3f} p99 {:.3f} max {:.3f}\n",
                    server.p50_ms, server.p90_ms, server.p99_ms, server.max_ms);
   s += fmt::format("  pacing lag ms: p50 {:.3f} p99 {:.3f} max {:.3f}\n", send_lag.p50_ms, send_lag.p99_ms,
@@ -157,7 +160,11 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
 
   ClientReport rep;
   rep.frames = total;
-  std::vector<std::uint64_t> sent_at(static_cast<std::size_t>(total), 0);  // 0 = not sent
+  // Actual send time of each frame (ns, 0 = not sent), written by the sender
+  // thread before the datagram leaves, read by the receiver when its RESULT
+  // arrives (atomic: the two threads touch the same slots).
+  std::vector<std::atomic<std::uint64_t>> sent_at(static_cast<std::size_t>(total));
+  for (auto& a : sent_at) a.store(0, std::memory_order_relaxed);
   std::atomic<std::int64_t> labels_sent{0}, labels_requests{0};
   std::atomic<bool> done{false}, got_stats{false};
   std::mutex send_mutex;  // the receive thread answers LABELS_REQUEST too
@@ -168,8 +175,9 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
 
   // Receive thread: owns everything it records until joined.
   std::vector<std::uint8_t> got(static_cast<std::size_t>(total), 0);
-  std::vector<std::uint32_t> e2e, server;
+  std::vector<std::uint32_t> e2e, server, wire;
   e2e.reserve(static_cast<std::size_t>(total));
+  wire.reserve(static_cast<std::size_t>(total));
   server.reserve(static_cast<std::size_t>(total));
   std::int64_t newest = -1;
   Clock::time_point last_result{};
@@ -200,6 +208,8 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
         if (static_cast<std::int64_t>(r->frame) < newest) ++rep.late_results;
         newest = std::max(newest, static_cast<std::int64_t>(r->frame));
         e2e.push_back(to_u32_ns(static_cast<std::int64_t>(t - r->capture_time_ns)));
+        if (const auto s0 = sent_at[f].load(std::memory_order_acquire))
+          wire.push_back(to_u32_ns(static_cast<std::int64_t>(t - s0)));
         server.push_back(r->server_latency_ns);
         last_result = from_ns(t);
       } else if (std::get_if<LabelsRequest>(&msg)) {
@@ -258,10 +268,11 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
         continue;
       }
       auto send_frame = [&](const std::vector<std::uint8_t>& p, std::int64_t number) {
+        sent_at[static_cast<std::size_t>(number)].store(now_ns(), std::memory_order_release);
         if (send_packet(p)) {
-          sent_at[static_cast<std::size_t>(number)] = 1;
           ++rep.sent;
         } else {
+          sent_at[static_cast<std::size_t>(number)].store(0, std::memory_order_relaxed);
           ++rep.send_errors;
         }
       };
@@ -293,13 +304,14 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
     rep.labels_sent = labels_sent;
     rep.labels_requests = labels_requests;
     for (std::int64_t i = 0; i < total; ++i)
-      if (sent_at[static_cast<std::size_t>(i)] && !got[static_cast<std::size_t>(i)]) ++rep.lost;
+      if (sent_at[static_cast<std::size_t>(i)].load() && !got[static_cast<std::size_t>(i)]) ++rep.lost;
     const double send_span = std::chrono::duration<double>(last_send - first_send).count();
     rep.send_rate_hz = send_span > 0 && lag.size() > 1 ? static_cast<double>(lag.size() - 1) / send_span : 0.0;
     const double result_span = std::chrono::duration<double>(last_result - first_send).count();
     rep.results_per_s = result_span > 0 && rep.results > 1 ? static_cast<double>(rep.results - 1) / result_span : 0.0;
     rep.e2e = LatencySummary::of(std::move(e2e));
     rep.server = LatencySummary::of(std::move(server));
+    rep.send_to_result = LatencySummary::of(std::move(wire));
     rep.send_lag = LatencySummary::of(std::move(lag));
   } catch (...) {
     stop_receiver();

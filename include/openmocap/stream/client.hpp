@@ -75,6 +75,7 @@ struct ClientReport {
   double send_rate_hz = 0;          ///< achieved FRAME rate
   double results_per_s = 0;         ///< RESULTs / (first send -> last RESULT)
   LatencySummary e2e;               ///< capture timestamp -> RESULT received
+  LatencySummary send_to_result;    ///< actual FRAME send -> RESULT received (no pacing lag)
   LatencySummary server;            ///< the server's receive -> sent, from RESULTs
   LatencySummary send_lag;          ///< pacing: actual send - scheduled time
   std::optional<Stats> server_stats;
