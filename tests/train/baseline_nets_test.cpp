@@ -288,12 +288,44 @@ TEST(BaselineEval, SaveThenEvalMatchesInMemoryAndUnknownArchIsRefused) {
     EXPECT_NE(w.find("transformer-xl"), std::string::npos) << w;
     EXPECT_NE(w.find("model.json"), std::string::npos) << w;
   }
+  // The CLI: `openmocap eval` refuses it in one line and exit status 1.
+  auto r = test::run_command("\"" + test::cli_path().string() + "\" eval --no-progress --model \"" + dir.string() +
+                             "\" --data \"" + tiny_dataset().string() + "\"");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("unknown architecture"), std::string::npos) << r.output;
   // A missing parameter is named.
   card["extra"]["arch"] = "coupled";
   save_json(model_card_path(dir), card);
   EXPECT_THROW(evaluate_model_dir(dir, {tiny_dataset()}, eo), Error);
   // No arch in the card = the shipped solver's convention.
   EXPECT_EQ(train::card_arch(ModelCard{}, "x"), "openmocap");
+}
+
+TEST(BaselineCli, TrainWithArchThenEvalJson) {
+  const fs::path out = test::temp_dir("baseline_cli");
+  const std::string cli = "\"" + test::cli_path().string() + "\"";
+  const std::string data = "\"" + tiny_dataset().string() + "\"";
+  auto r = test::run_command(cli + " train --arch no-chain --data " + data + " --out \"" + out.string() +
+                             "\" --width 16 --depth 1 --rot-depth 1 --heads 2 --batch 8 --epoch-steps 2 --epochs 1"
+                             " --threads 1 --val-frames 10 --head-hidden 16 --no-progress");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(load_json(model_card_path(out / "model"))["extra"]["arch"], "no-chain");
+  EXPECT_EQ(load_json(model_card_path(out / "model"))["extra"]["arch_options"]["head_hidden"], 16);
+  const fs::path js = out / "eval.json";
+  r = test::run_command(cli + " eval --no-progress --split val --model \"" + (out / "model").string() + "\" --data " +
+                        data + " --json \"" + js.string() + "\"");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json j = load_json(js);
+  EXPECT_EQ(j["arch"], "no-chain");
+  EvalOptions eo;
+  eo.split = "val";
+  eo.progress = false;
+  const Json lib = evaluate_model_dir(out / "model", {tiny_dataset()}, eo);
+  // Thread counts differ (float sums in another order): agree to float precision.
+  EXPECT_NEAR(j["jpe_cm"].get<double>(), lib["jpe_cm"].get<double>(), 1e-4);
+  EXPECT_NEAR(j["joe_deg"].get<double>(), lib["joe_deg"].get<double>(), 1e-4);
+  r = test::run_command(cli + " train --arch bogus --data " + data + " --out \"" + out.string() + "\" --epochs 1");
+  EXPECT_NE(r.exit_code, 0) << r.output;
 }
 
 }  // namespace
