@@ -92,6 +92,15 @@ void gelu_tanh(RowMatF& M) {
 
 SolverModel SolverModel::load(const std::filesystem::path& dir) {
   auto files = read_model_files(dir);
+  // Baseline and ablation models (openmocap train --arch ...) share the card
+  // format but not the weights: say so instead of "missing parameter".
+  const Json& extra = files.card.extra;
+  if (extra.is_object() && extra.contains("arch") && extra["arch"].is_string() &&
+      extra["arch"].get<std::string>() != "openmocap")
+    throw Error::in_file(model_card_path(dir).string(),
+                         "this is a '" + extra["arch"].get<std::string>() +
+                             "' model (a baseline/ablation): only `openmocap eval` runs it; solve, serve and "
+                             "demo need an 'openmocap' model");
   try {
     return from_weights(files.card, files.weights);
   } catch (const Error& e) {

@@ -237,6 +237,24 @@ Frames random_frames(int n, int K, unsigned seed, double p_occ = 0.3) {
   return f;
 }
 
+TEST(SolverModel, BaselineArchModelIsRefusedByName) {
+  ModelCard card;
+  card.config = tiny_config();
+  auto dir = test::temp_dir("solver_model_arch");
+  write_model_files(dir, card, random_weights(card.config));
+  EXPECT_NO_THROW(SolverModel::load(dir));  // no arch = openmocap
+  card.extra["arch"] = "denoiser";
+  write_model_files(dir, card, random_weights(card.config));
+  try {
+    SolverModel::load(dir);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("'denoiser' model"), std::string::npos) << w;
+    EXPECT_NE(w.find("model.json"), std::string::npos) << w;
+  }
+}
+
 TEST(SolverModel, BatchedEqualsSingleFrameAndWorkspaceIsReused) {
   ModelCard card;
   card.config = tiny_config();
