@@ -93,7 +93,9 @@ endif()
 # Real-take workflow (exports, QA report, viewer page) and live streaming:
 # the runtime path, no simulator and no Embree.
 omc_add_module(take DEPS omc_solver omc_io omc_markers omc_skeleton)
-omc_add_module(stream DEPS omc_solver omc_markers omc_core)
+# OpenSSL only for SHA-1 in the WebSocket handshake (stream/websocket.hpp).
+find_package(OpenSSL REQUIRED)
+omc_add_module(stream DEPS omc_solver omc_markers omc_core OpenSSL::Crypto)
 
 add_subdirectory(apps/openmocap)
 

@@ -9,7 +9,7 @@ required=(
   build-essential cmake ninja-build pkg-config ccache git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev zlib1g-dev
   libtbb-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libembree-dev libceres-dev libtinygltf-dev
+  libembree-dev libceres-dev libtinygltf-dev libssl-dev
   libtorch-dev libopenblas0-pthread
   clang-14 libclang-rt-14-dev
 )
