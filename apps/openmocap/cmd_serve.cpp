@@ -57,11 +57,17 @@ Runner register_serve(CLI::App& app) {
   sub->add_option("--min-visible", o.solve.min_visible, "Frames with fewer usable markers are not solved")
       ->capture_default_str();
   sub->add_option("--json", json_out, "Write the final summary as JSON");
+  sub->add_option("--ws", o.ws_bind,
+                  "Also broadcast results as JSON over WebSocket on host:port (for `view --live`; port 0 = any)");
+  sub->add_option("--ws-rate", o.ws_max_rate, "Most WebSocket result messages per second (0 = every frame)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   static bool realtime = false;
   sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
   return [] {
     namespace fs = std::filesystem;
     (void)stream::Endpoint::parse(o.bind);  // a typo fails before the model loads
+    if (!o.ws_bind.empty()) (void)stream::Endpoint::parse(o.ws_bind);
     const fs::path dir = model.empty() ? default_model_dir() : fs::path(model);
     if (!fs::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "serve: no solver model here (model.json + model.npz); pass --model");
@@ -74,8 +80,11 @@ Runner register_serve(CLI::App& app) {
     if (realtime) make_realtime("serve");
     stream::StreamServer server(m, o);
     std::cerr << fmt::format("serve: listening on {} ({} markers, {} joints, mode {}), model {}\n",
-                             server.local().to_string(), m.num_markers(), m.num_joints(), mode, dir.string())
-              << std::flush;
+                             server.local().to_string(), m.num_markers(), m.num_joints(), mode, dir.string());
+    if (!o.ws_bind.empty())
+      std::cerr << fmt::format("serve: websocket on ws://{}/ (at most {} results/s)\n", server.ws_local().to_string(),
+                               o.ws_max_rate);
+    std::cerr << std::flush;
     server.run();
     const stream::ServerSummary s = server.summary();
     std::cerr << server.stats_line() << "\n";

@@ -48,9 +48,17 @@ Json ServerSummary::to_json() const {
   Json m = Json::object();
   for (int i = 1; i < kDecodeErrorCount; ++i)
     if (malformed_by_kind[i]) m[std::string(to_string(static_cast<DecodeError>(i)))] = malformed_by_kind[i];
-  return Json{{"counters", c},          {"malformed_by_kind", m}, {"latency", latency.to_json()},
+  Json j{{"counters", c},          {"malformed_by_kind", m}, {"latency", latency.to_json()},
               {"solve", solve.to_json()}, {"seconds", seconds},    {"frames_per_s", frames_per_s},
               {"mean_batch", mean_batch}};
+  if (has_ws) {
+    j["websocket"] = Json{{"accepted", ws.ws.accepted},   {"handshakes", ws.ws.handshakes}, {"rejected", ws.ws.rejected},
+                          {"closed", ws.ws.closed},       {"messages", ws.ws.messages},     {"sent", ws.ws.sent},
+                          {"dropped", ws.ws.dropped},     {"pings", ws.ws.pings},           {"results", ws.results},
+                          {"throttled", ws.throttled},
+                          {"unwatched", ws.unwatched}};
+  }
+  return j;
 }
 
 std::string ServerSummary::to_text() const {
@@ -63,6 +71,11 @@ std::string ServerSummary::to_text() const {
   s += fmt::format("  latency receive->sent ms: p50 {:.3f} p90 {:.3f} p99 {:.3f} max {:.3f} (n={})\n", latency.p50_ms,
                    latency.p90_ms, latency.p99_ms, latency.max_ms, latency.count);
   s += fmt::format("  solve ms/frame: p50 {:.3f} p99 {:.3f} max {:.3f}\n", solve.p50_ms, solve.p99_ms, solve.max_ms);
+  if (has_ws)
+    s += fmt::format(
+        "  websocket: {} clients upgraded ({} rejected, {} closed), {} results broadcast, {} throttled, {} with no client, "
+        "{} dropped for slow clients\n",
+        ws.ws.handshakes, ws.ws.rejected, ws.ws.closed, ws.results, ws.throttled, ws.unwatched, ws.ws.dropped);
   return s;
 }
 
@@ -79,6 +92,57 @@ StreamServer::StreamServer(const SolverModel& model, ServerOptions options)
   result_.joints.resize(static_cast<std::size_t>(j) * 3);
   result_.rotations.resize(static_cast<std::size_t>(j) * 4);
   result_.markers.resize(static_cast<std::size_t>(k) * 3);
+  if (!options_.ws_bind.empty()) {
+    ws_ = std::make_unique<WebSocketServer>(Endpoint::parse(options_.ws_bind));
+    const SolverConfig& c = model_.config();
+    ws_->set_hello(Json{{"type", "hello"},
+                        {"joint_names", c.joint_names},
+                        {"parents", c.parents},
+                        {"marker_names", c.marker_names},
+                        {"fps", options_.ws_max_rate}}
+                       .dump());
+  }
+}
+
+Endpoint StreamServer::ws_local() const {
+  if (!ws_) throw Error("serve: no WebSocket (ServerOptions::ws_bind is empty)");
+  return ws_->local();
+}
+
+void StreamServer::broadcast_ws(const Pending& p, const SolverModel::Output& out) {
+  const auto now = Clock::now();
+  if (ws_any_ && options_.ws_max_rate > 0 &&
+      std::chrono::duration<double>(now - ws_last_).count() < 1.0 / options_.ws_max_rate) {
+    ++ws_counters_.throttled;
+    return;
+  }
+  if (ws_->clients() == 0) {
+    ++ws_counters_.unwatched;
+    return;
+  }
+  ws_any_ = true;
+  ws_last_ = now;
+  const int k = model_.num_markers();
+  Json joints = Json::array(), rotations = Json::array(), markers = Json::array(), input = Json::array();
+  for (std::size_t i = 0; i < out.joints.size(); ++i) {
+    const Vec3& v = out.joints[i];
+    const Quat& q = out.joint_rotations[i];
+    joints.push_back({v.x(), v.y(), v.z()});
+    rotations.push_back({q.w(), q.x(), q.y(), q.z()});
+  }
+  for (const Vec3& v : out.markers) markers.push_back({v.x(), v.y(), v.z()});
+  for (int i = 0; i < k; ++i) {
+    const std::size_t at = p.slot * static_cast<std::size_t>(k) + static_cast<std::size_t>(i);
+    const Vec3f& v = pending_markers_[at];
+    if (pending_visible_[at] && std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()))
+      input.push_back({v.x(), v.y(), v.z()});
+    else
+      input.push_back(nullptr);
+  }
+  const Json msg{{"type", "result"}, {"frame", p.frame},   {"session", p.session}, {"valid", out.valid},
+                 {"joints", joints}, {"rotations", rotations}, {"markers", markers}, {"input", input}};
+  ws_->broadcast(msg.dump());
+  ++ws_counters_.results;
 }
 
 StreamServer::Session& StreamServer::session(std::uint32_t id) {
@@ -252,6 +316,8 @@ void StreamServer::send_result(const Pending& p, const SolverModel::Output& out,
   send(packet_, p.reply);
   ++counters_[stat_results_sent];
   latency_ns_.push_back(ns_between(p.received, Clock::now()));
+  // After the UDP result and its latency: the browser never delays it.
+  if (ws_) broadcast_ws(p, out);
 }
 
 int StreamServer::solve_pending() {
@@ -322,6 +388,11 @@ ServerSummary StreamServer::summary() const {
   const auto solved = counters_[stat_solved];
   s.frames_per_s = s.seconds > 0 && solved > 1 ? static_cast<double>(solved - 1) / s.seconds : 0.0;
   s.mean_batch = solve_calls_ ? static_cast<double>(solved) / static_cast<double>(solve_calls_) : 0.0;
+  if (ws_) {
+    s.has_ws = true;
+    s.ws = ws_counters_;
+    s.ws.ws = ws_->stats();
+  }
   return s;
 }
 
@@ -363,9 +434,11 @@ void StreamServer::run() {
       next_stats = now + std::chrono::duration_cast<Clock::duration>(
                              std::chrono::duration<double>(options_.stats_interval_s));
     }
+    if (ws_) ws_->poll();
     Endpoint from;
-    // 50 ms: how quickly a stop request or a deadline is noticed.
-    const long n = socket_.receive(buf, from, 50);
+    // 50 ms: how quickly a stop request or a deadline is noticed (and, with
+    // --ws, the longest a browser's handshake waits while no frames come).
+    const long n = socket_.receive(buf, from, ws_ ? 20 : 50);
     if (n < 0) continue;
     last_datagram = Clock::now();
     any_datagram = true;

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <map>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -21,6 +22,7 @@
 #include "openmocap/solver/take_solve.hpp"
 #include "openmocap/stream/protocol.hpp"
 #include "openmocap/stream/udp.hpp"
+#include "openmocap/stream/websocket.hpp"
 
 namespace omc::stream {
 
@@ -50,6 +52,20 @@ struct ServerOptions {
   /// Set (e.g. by a signal handler) to stop run() within ~50 ms.
   const std::atomic<bool>* stop = nullptr;
   SolveOptions solve;
+  /// Also broadcast results as JSON over WebSocket on this host:port (empty
+  /// = off; docs/FORMATS.md "WebSocket messages"), for the live viewer.
+  std::string ws_bind;
+  /// At most this many "result" messages per second (0 = every frame); the
+  /// frames in between are counted as ws_throttled, not sent.
+  double ws_max_rate = 60.0;
+};
+
+/// WebSocket side counters (ServerSummary::to_json "websocket").
+struct WsCounters {
+  WsStats ws;
+  std::uint64_t results = 0;    ///< result messages broadcast
+  std::uint64_t throttled = 0;  ///< solved frames not broadcast (rate limit)
+  std::uint64_t unwatched = 0;  ///< solved frames not broadcast: no client connected
 };
 
 /// Latency percentiles of a sample set (ns), nearest-rank.
@@ -68,6 +84,8 @@ struct ServerSummary {
   double seconds = 0;            ///< first to last solved frame
   double frames_per_s = 0;       ///< solved frames / seconds
   double mean_batch = 0;         ///< frames per solve call
+  bool has_ws = false;
+  WsCounters ws;
   Json to_json() const;
   /// Multi-line human summary.
   std::string to_text() const;
@@ -81,6 +99,8 @@ class StreamServer {
   StreamServer(const SolverModel& model, ServerOptions options);
 
   Endpoint local() const { return socket_.local(); }
+  /// The WebSocket address (ServerOptions::ws_bind); throws if off.
+  Endpoint ws_local() const;
   /// Receives, solves and answers until a stop condition (options).
   void run();
 
@@ -133,8 +153,14 @@ class StreamServer {
   const Endpoint& reply_endpoint(const Session& s) const;
   void send_result(const Pending& p, const SolverModel::Output& out, std::uint32_t solve_ns);
 
+  void broadcast_ws(const Pending& p, const SolverModel::Output& out);
+
   const SolverModel& model_;
   ServerOptions options_;
+  std::unique_ptr<WebSocketServer> ws_;
+  WsCounters ws_counters_;
+  Clock::time_point ws_last_{};
+  bool ws_any_ = false;
   UdpSocket socket_;
   bool has_reply_to_ = false;
   Endpoint reply_to_;
