@@ -17,10 +17,12 @@ namespace omc::cli {
 
 Runner register_view(CLI::App& app) {
   auto* sub = app.add_subcommand("view", "Write a self-contained HTML viewer page (three.js) for a solve result");
-  static std::string input, out, title, rig;
+  static std::string input, out, title, rig, live;
   static double shift_threshold = 0.03;
-  sub->add_option("result", input, "Solve result: the JSON written by `openmocap solve` / `openmocap demo`")
-      ->required();
+  sub->add_option("result", input, "Solve result: the JSON written by `openmocap solve` / `openmocap demo`");
+  sub->add_option("--live", live,
+                  "Instead of a result: a live page that shows what `openmocap serve --ws` broadcasts at this "
+                  "WebSocket URL (e.g. ws://127.0.0.1:9764)");
   sub->add_option("--out", out, "Output HTML page (default: RESULT with extension .html)");
   sub->add_option("--title", title, "Page title (default: the take's source file name)");
   sub->add_option("--shift-threshold", shift_threshold,
@@ -33,6 +35,21 @@ Runner register_view(CLI::App& app) {
     if (!viewer_bundle_available())
       throw Error("view: this openmocap was built without the viewer bundle (node and npm were not found "
                   "at build time); run scripts/install-deps.sh and rebuild");
+    if (!live.empty()) {
+      if (!input.empty()) throw Error("view: give either a RESULT file or --live URL, not both");
+      if (!rig.empty()) throw Error("view --live: --rig is not supported for live pages");
+      ViewerPageOptions o;
+      o.title = title;
+      o.shift_threshold = shift_threshold;
+      const fs::path page = out.empty() ? fs::path("live.html") : fs::path(out);
+      const std::string html = viewer_live_page_html(live, o);
+      if (page.has_parent_path()) fs::create_directories(page.parent_path());
+      write_file_atomic(page, html);
+      std::cout << fmt::format("wrote {} ({:.1f} MB): a live page for {} (start `openmocap serve --ws ...`)\n",
+                               page.string(), html.size() / 1e6, live);
+      return 0;
+    }
+    if (input.empty()) throw Error("view: a RESULT file (or --live URL) is required");
     if (fs::path(input).extension() == ".npz")
       throw Error::in_file(input, "view reads the JSON data of `openmocap solve` (--data-out FILE.json), not npz");
     Json solution = load_json(input);

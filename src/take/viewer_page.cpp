@@ -294,9 +294,31 @@ Json viewer_page_data(const Json& s, const ViewerPageOptions& o) {
   return d;
 }
 
+namespace {
+std::string page_html(const Json& data);
+}
+
 std::string viewer_page_html(const Json& solution, const ViewerPageOptions& o) {
   // Checked first so a bad file is reported as such even without a bundle.
-  const Json data = viewer_page_data(solution, o);
+  return page_html(viewer_page_data(solution, o));
+}
+
+std::string viewer_live_page_html(const std::string& url, const ViewerPageOptions& o) {
+  const bool scheme = url.rfind("ws://", 0) == 0 || url.rfind("wss://", 0) == 0;
+  const std::size_t host = url.find("//") + 2;
+  if (!scheme || url.size() <= host || url.find_first_of(" \t\r\n\"<>") != std::string::npos)
+    throw Error(fmt::format("view --live: '{}' is not a WebSocket URL (ws://host:port, e.g. ws://127.0.0.1:9764)", url));
+  if (!(o.shift_threshold > 0) || !std::isfinite(o.shift_threshold))
+    throw Error("view --live: the shift threshold must be a positive number of metres");
+  const Json data{{"format", "openmocap-viewer-live"},
+                  {"url", url},
+                  {"title", o.title.empty() ? "OpenMoCap live (" + url + ")" : o.title},
+                  {"shift_threshold", o.shift_threshold}};
+  return page_html(data);
+}
+
+namespace {
+std::string page_html(const Json& data) {
   if (!viewer_bundle_available())
     throw Error("this openmocap was built without the viewer bundle (node and npm were not found at "
                 "build time); run scripts/install-deps.sh and rebuild");
@@ -318,6 +340,7 @@ std::string viewer_page_html(const Json& solution, const ViewerPageOptions& o) {
   html += "\n</script>\n</body>\n</html>\n";
   return html;
 }
+}  // namespace
 
 void write_viewer_page(const std::filesystem::path& path, const Json& solution, const ViewerPageOptions& options) {
   write_file_atomic(path, viewer_page_html(solution, options));

@@ -36,6 +36,12 @@ Json viewer_page_data(const Json& solution, const ViewerPageOptions& options = {
 /// The whole page. Throws omc::Error on a bad solution or without a bundle.
 std::string viewer_page_html(const Json& solution, const ViewerPageOptions& options = {});
 
+/// A live page (no take data): it connects to `openmocap serve --ws` at
+/// `url` (ws:// or wss://) and draws each "result" message as it comes
+/// (docs/FORMATS.md "WebSocket messages"). Throws omc::Error on a bad URL
+/// or without a bundle.
+std::string viewer_live_page_html(const std::string& url, const ViewerPageOptions& options = {});
+
 /// Writes viewer_page_html atomically to `path`.
 void write_viewer_page(const std::filesystem::path& path, const Json& solution,
                        const ViewerPageOptions& options = {});

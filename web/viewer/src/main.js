@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { Category, classifyFrame, loadTake, takeBounds } from './data.js';
+import { startLive } from './live.js';
 import { buildUi, COLORS } from './ui.js';
 
 const MARKER_RADIUS = 0.015; // m: a 14 mm marker, drawn a little larger to be seen
@@ -57,11 +58,22 @@ function main() {
   const el = document.getElementById('omc-data');
   let take;
   try {
-    take = loadTake(JSON.parse(el ? el.textContent : 'null'));
+    const raw = JSON.parse(el ? el.textContent : 'null');
+    if (raw && raw.format === 'openmocap-viewer-live') {
+      startLive(raw, startViewer, showError);
+      return;
+    }
+    take = loadTake(raw);
   } catch (e) {
     showError(e.message);
     return;
   }
+  startViewer(take);
+}
+
+// Builds the scene for `take`; a live take (live.js) has one frame that the
+// caller overwrites and redraws with the returned update(frameNumber).
+function startViewer(take) {
   const F = take.frames, J = take.J, K = take.K;
   document.title = take.title;
 
@@ -304,6 +316,22 @@ function main() {
     counts: () => ({ ...counts }),
     threshold: () => threshold,
     categories: Category,
+  };
+  if (!take.live) return null;
+  // Live: no timeline; the counter shows the stream's frame number.
+  for (const id of ['play', 'omc-tl', 'speed']) document.getElementById(id).style.display = 'none';
+  const liveFrame = document.createElement('span');
+  liveFrame.id = 'frame';
+  const liveState = document.createElement('span');
+  liveState.id = 'omc-live';
+  const counterEl = document.getElementById('omc-counter');
+  counterEl.replaceChildren('live · frame ', liveFrame, ' · ', liveState);
+  return {
+    update(frameNumber) {
+      showFrame(0);
+      liveFrame.textContent = `${frameNumber}`;
+    },
+    setState(text) { liveState.textContent = text; },
   };
 }
 
