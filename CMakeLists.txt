@@ -92,7 +92,7 @@ if(TARGET omc_train)
 endif()
 # Real-take workflow (exports, QA report, viewer page) and live streaming:
 # the runtime path, no simulator and no Embree.
-omc_add_module(take DEPS omc_solver omc_io omc_markers omc_skeleton)
+omc_add_module(take DEPS omc_solver omc_io omc_markers omc_skeleton omc_body)
 # OpenSSL only for SHA-1 in the WebSocket handshake (stream/websocket.hpp).
 find_package(OpenSSL REQUIRED)
 omc_add_module(stream DEPS omc_solver omc_markers omc_core OpenSSL::Crypto)

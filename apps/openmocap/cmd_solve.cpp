@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "openmocap/body/body.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
 #include "openmocap/io/bvh.hpp"
@@ -20,6 +21,7 @@ Runner register_solve(CLI::App& app) {
       "solve", "Solve a marker take (C3D, TRC, SFU text, npz) into a skeleton: BVH, JSON, filled C3D, glTF, QA report");
   static std::string input, model, out, out_dir, data_out, label_map, units = "auto", up = "auto", bvh_up = "y",
                                                                       bvh_units = "cm", formats = "bvh,json,c3d,gltf,qa";
+  static std::string mesh = "none", makehuman_dir;
   static double min_matched = 0.5, spike_mm = 50, swap_mm = 30;
   static int batch = 256, first = 0, frames = -1;
   sub->add_option("input", input, "Input take: .c3d, .trc, SFU .txt, or .npz (dataset shard or markers)")->required();
@@ -48,14 +50,28 @@ Runner register_solve(CLI::App& app) {
   sub->add_option("--min-matched", min_matched, "Fraction of the model's markers the take must have")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--batch", batch, "Frames per network batch")->check(CLI::PositiveNumber);
+  sub->add_option("--mesh", mesh, "glTF/glb: skinned body mesh: none (default), procedural, makehuman")
+      ->check(CLI::IsMember({"none", "procedural", "makehuman"}));
+  sub->add_option("--makehuman", makehuman_dir, "MakeHuman assets folder for --mesh makehuman (default: shared data)");
   return [] {
     namespace fs = std::filesystem;
     if (out.empty() && out_dir.empty()) throw Error("solve: give --out-dir DIR (all outputs) or --out FILE.bvh");
     const fs::path dir = model.empty() ? default_model_dir() : fs::path(model);
     if (!fs::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "solve: no solver model here (model.json + model.npz); pass --model");
+    // The body first: missing MakeHuman assets fail before any solving.
+    std::shared_ptr<const BodyInstance> body;
+    if (mesh != "none") {
+      BodyOptions bo;
+      bo.makehuman_dir = makehuman_dir.empty() ? default_makehuman_dir() : fs::path(makehuman_dir);
+      if (mesh == "makehuman" && !makehuman_available(bo.makehuman_dir))
+        throw Error::in_file(bo.makehuman_dir.string(),
+                             "solve --mesh makehuman: MakeHuman assets not found in this folder (pass --makehuman DIR)");
+      body = make_body(mesh == "makehuman" ? BodyKind::MakeHuman : BodyKind::Procedural, bo)->build();
+    }
     const SolverModel m = SolverModel::load(dir);
     TakeRunOptions o;
+    o.gltf.body = body;
     o.input = input;
     o.read.min_matched_fraction = min_matched;
     o.label_map = label_map;

@@ -12,9 +12,13 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
 #include <cstring>
+#include <map>
 #include <sstream>
 
+#include "openmocap/body/body.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/io/c3d_writer.hpp"
@@ -35,6 +39,165 @@ bool y_up(const std::string& up) {
   if (up == "y") return true;
   if (up == "z") return false;
   throw Error("BVH up axis must be y or z (got '" + up + "')");
+}
+
+/// Appends the skinned body (mesh, skin, node) to a model whose nodes 0..J-1
+/// are the skeleton's joints and whose buffer 0 exists (see exports.hpp).
+void add_body_mesh(tinygltf::Model& model, const Skeleton& sk, const BodyInstance& body, const Mat3& C,
+                   const fs::path& path) {
+  const int J = sk.size(), B = body.joint_count(), V = body.vertex_count(), T = body.triangle_count();
+  if (V == 0 || T == 0) throw Error::in_file(path.string(), "glTF: the body has no mesh");
+  if (static_cast<int>(body.rest_joints.size()) != B || static_cast<int>(body.weights.size()) != V ||
+      static_cast<int>(body.rest_normals.size()) != V)
+    throw Error::in_file(path.string(), "glTF: the body's rig, weights and mesh differ in size");
+  // Rig joint -> skeleton joint: same name, else the nearest bound ancestor, else the root.
+  std::vector<int> bound(B, -1), target(B, 0);
+  for (int b = 0; b < B; ++b)
+    if (auto j = sk.find(body.skeleton.name(b))) bound[b] = *j;
+  for (int b = 0; b < B; ++b) {
+    int a = b;
+    while (a >= 0 && bound[a] < 0) a = body.skeleton.parent(a);
+    target[b] = a >= 0 ? bound[a] : 0;
+  }
+  // Bind matrix of skin joint j: translation to the bound rig joint's rest position.
+  std::vector<int> rig_of(J, -1);
+  for (int b = 0; b < B; ++b)
+    if (bound[b] >= 0 && rig_of[bound[b]] < 0) rig_of[bound[b]] = b;
+  for (int b = 0; b < B; ++b)  // unbound rig joints take their target's bind
+    if (rig_of[target[b]] < 0) rig_of[target[b]] = b;
+  auto& buf = model.buffers[0].data;
+  auto put = [&](const void* p, size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    buf.insert(buf.end(), c, c + n);
+  };
+  auto align4 = [&] { buf.resize((buf.size() + 3) / 4 * 4, 0); };
+  auto view = [&](size_t offset, int target_kind) {
+    tinygltf::BufferView v;
+    v.buffer = 0;
+    v.byteOffset = offset;
+    v.byteLength = buf.size() - offset;
+    v.target = target_kind;
+    model.bufferViews.push_back(v);
+    return static_cast<int>(model.bufferViews.size() - 1);
+  };
+  auto accessor = [&](int view_index, int component, int type, size_t count, std::vector<double> mn = {},
+                      std::vector<double> mx = {}) {
+    tinygltf::Accessor a;
+    a.bufferView = view_index;
+    a.componentType = component;
+    a.count = count;
+    a.type = type;
+    a.minValues = std::move(mn);
+    a.maxValues = std::move(mx);
+    model.accessors.push_back(a);
+    return static_cast<int>(model.accessors.size() - 1);
+  };
+  const Eigen::Matrix3f Cf = C.cast<float>();
+  align4();
+  size_t at = buf.size();
+  std::vector<double> pmin(3, INFINITY), pmax(3, -INFINITY);
+  for (const Vec3f& v : body.rest_vertices) {
+    const Vec3f p = Cf * v;
+    if (!p.allFinite()) throw Error::in_file(path.string(), "glTF: the body has a non-finite vertex");
+    put(p.data(), 12);
+    for (int a = 0; a < 3; ++a) pmin[a] = std::min<double>(pmin[a], p[a]), pmax[a] = std::max<double>(pmax[a], p[a]);
+  }
+  const int positions = accessor(view(at, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                 TINYGLTF_TYPE_VEC3, V, pmin, pmax);
+  at = buf.size();
+  for (const Vec3f& n : body.rest_normals) {
+    Vec3f q = Cf * n;
+    q = q.norm() > 0 ? Vec3f(q.normalized()) : Vec3f(0, 1, 0);
+    put(q.data(), 12);
+  }
+  const int normals =
+      accessor(view(at, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, V);
+  // Influences remapped to skeleton joints (merged when two rig joints share one),
+  // top 4 by weight, renormalised.
+  const bool wide = J > 256;
+  std::vector<std::array<std::uint16_t, 4>> vj(V);
+  std::vector<std::array<float, 4>> vw(V);
+  for (int i = 0; i < V; ++i) {
+    std::map<int, float> acc;
+    for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) {
+      const float w = body.weights.weights[i][k];
+      if (w > 0) acc[target[body.weights.joints[i][k]]] += w;
+    }
+    std::vector<std::pair<float, int>> top;
+    for (auto [j, w] : acc) top.push_back({w, j});
+    std::sort(top.begin(), top.end(), [](auto a, auto b) { return a.first > b.first || (a.first == b.first && a.second < b.second); });
+    if (top.size() > 4) top.resize(4);
+    float sum = 0;
+    for (auto& t : top) sum += t.first;
+    if (!(sum > 0)) top = {{1.f, target[body.vertex_dominant_joint.empty() ? 0 : body.vertex_dominant_joint[i]]}}, sum = 1;
+    vj[i] = {0, 0, 0, 0};
+    vw[i] = {0, 0, 0, 0};
+    for (size_t k = 0; k < top.size(); ++k) vj[i][k] = static_cast<std::uint16_t>(top[k].second), vw[i][k] = top[k].first / sum;
+  }
+  at = buf.size();
+  for (int i = 0; i < V; ++i)
+    for (int k = 0; k < 4; ++k) {
+      if (wide) {
+        put(&vj[i][k], 2);
+      } else {
+        const auto b = static_cast<std::uint8_t>(vj[i][k]);
+        put(&b, 1);
+      }
+    }
+  const int joints = accessor(view(at, TINYGLTF_TARGET_ARRAY_BUFFER),
+                              wide ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                              TINYGLTF_TYPE_VEC4, V);
+  at = buf.size();
+  for (int i = 0; i < V; ++i) put(vw[i].data(), 16);
+  const int weights =
+      accessor(view(at, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, V);
+  at = buf.size();
+  for (const auto& t : body.triangles)
+    for (int c : t) {
+      if (c < 0 || c >= V) throw Error::in_file(path.string(), "glTF: the body has a triangle index out of range");
+      const auto u = static_cast<std::uint32_t>(c);
+      put(&u, 4);
+    }
+  const int indices = accessor(view(at, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
+                               TINYGLTF_TYPE_SCALAR, static_cast<size_t>(T) * 3);
+  at = buf.size();
+  for (int j = 0; j < J; ++j) {
+    float m[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // column-major
+    if (rig_of[j] >= 0) {
+      const Vec3 r = C * body.rest_joints[rig_of[j]];
+      m[12] = static_cast<float>(-r.x()), m[13] = static_cast<float>(-r.y()), m[14] = static_cast<float>(-r.z());
+    }
+    put(m, 64);
+  }
+  tinygltf::BufferView ibm_view;
+  ibm_view.buffer = 0;
+  ibm_view.byteOffset = at;
+  ibm_view.byteLength = buf.size() - at;
+  model.bufferViews.push_back(ibm_view);
+  const int ibm = accessor(static_cast<int>(model.bufferViews.size() - 1), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                           TINYGLTF_TYPE_MAT4, J);
+  model.buffers[0].data.shrink_to_fit();
+
+  tinygltf::Primitive prim;
+  prim.attributes = {{"POSITION", positions}, {"NORMAL", normals}, {"JOINTS_0", joints}, {"WEIGHTS_0", weights}};
+  prim.indices = indices;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  tinygltf::Mesh mesh;
+  mesh.name = "body";
+  mesh.primitives.push_back(prim);
+  model.meshes.push_back(mesh);
+  tinygltf::Skin skin;
+  skin.name = "body";
+  skin.inverseBindMatrices = ibm;
+  skin.skeleton = 0;
+  for (int j = 0; j < J; ++j) skin.joints.push_back(j);
+  model.skins.push_back(skin);
+  tinygltf::Node node;
+  node.name = "body";
+  node.mesh = static_cast<int>(model.meshes.size() - 1);
+  node.skin = static_cast<int>(model.skins.size() - 1);
+  model.nodes.push_back(node);
+  model.scenes[0].nodes.push_back(static_cast<int>(model.nodes.size() - 1));
 }
 }  // namespace
 
@@ -168,6 +331,7 @@ void export_gltf(const fs::path& path, const Skeleton& sk, const Motion& m, cons
     anim.channels.push_back(ch);
   }
   model.animations.push_back(anim);
+  if (o.body) add_body_mesh(model, sk, *o.body, C, path);
   tinygltf::TinyGLTF gltf;
   std::ostringstream out;
   if (!gltf.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/!o.binary, /*writeBinary=*/o.binary))

@@ -1,11 +1,12 @@
 #pragma once
 // Exports of a solved take: BVH (CMU joint names, up axis and units as
 // options), glTF 2.0 (joint hierarchy as nodes, one animation), the filled
-// C3D (original labels and rate), JSON (solution_json). The take module does
-// not depend on the body module: no skinned mesh is written. See
+// C3D (original labels and rate), JSON (solution_json). The glTF optionally
+// carries a skinned body mesh (body module: procedural or MakeHuman). See
 // docs/FORMATS.md "## Real takes: label maps, exports, QA report".
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,8 @@
 #include "openmocap/solver/take_solve.hpp"
 
 namespace omc {
+
+struct BodyInstance;
 
 struct BvhExportOptions {
   std::string up = "y";      ///< "y" (BVH/Blender convention) or "z"
@@ -32,6 +35,9 @@ void export_bvh(const std::filesystem::path& path, const Skeleton& skeleton, con
 struct GltfExportOptions {
   /// Binary .glb; else .gltf JSON with the buffer embedded as a base64 data URI.
   bool binary = false;
+  /// Optional skinned body mesh (nullptr: skeleton and animation only). Its rig
+  /// joints are matched by name to the skeleton's joints; see export_gltf.
+  std::shared_ptr<const BodyInstance> body;
 };
 /// glTF 2.0 (Y up, metres, as the spec requires: our Z-up world is rotated by
 /// -90 degrees about X): one node per joint (name = joint name, translation =
@@ -39,6 +45,21 @@ struct GltfExportOptions {
 /// joint, and one animation "take" with one sampler and channel for the root
 /// translation and one per joint rotation (LINEAR, times = frame / fps).
 /// Quaternions keep the sign of the previous frame (no flips in interpolation).
+///
+/// With options.body: one mesh "body" (POSITION with min/max, NORMAL, JOINTS_0
+/// (u8, or u16 above 255 joints), WEIGHTS_0 (the body's top-4 influences,
+/// renormalised to sum 1), u32 indices), one skin whose joints are all the
+/// skeleton's joint nodes (skin joint j = skeleton joint j, skin.skeleton = the
+/// root), and an untransformed node "body" holding mesh and skin (a second
+/// scene root). A rig joint is bound to the skeleton joint of the same name; a
+/// rig joint the skeleton lacks gives its weight to its nearest ancestor that
+/// has one (else the root). inverseBindMatrices: the body's rest rotations are
+/// identity (its T-pose), so the bind matrix of skin joint j is the translation
+/// to the rest position (Y up) of the rig joint bound to it, and a skeleton
+/// joint no rig joint is bound to gets the identity (it carries no weight).
+/// The mesh then follows the animation in any glTF viewer: at a frame whose
+/// joint world transforms are (R_j, p_j), a vertex goes to
+/// sum_j w_j (R_j (v - rest_j) + p_j), the body module's own LBS.
 void export_gltf(const std::filesystem::path& path, const Skeleton& skeleton, const Motion& motion,
                  const GltfExportOptions& options = {});
 
