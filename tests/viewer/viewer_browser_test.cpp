@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <iostream>
 #include <memory>
+#include <regex>
 #include <thread>
 #include <cstdlib>
 #include <filesystem>
@@ -379,6 +380,118 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
   owned.reset();  // Chromium has exited: its profile can go
   std::error_code ec;
   fs::remove_all(dir, ec);
+}
+
+// Live mode: serve --ws + stream-client feed a `view --live` page; the page
+// builds the scene from "hello" and its frame counter follows the stream.
+TEST(ViewerBrowser, LivePageFollowsTheStream) {
+  const std::string chromium = find_chromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium is not installed; set OMC_CHROMIUM to another binary";
+  if (!viewer_bundle_available()) GTEST_SKIP() << "this build has no viewer bundle (node/npm missing at build time)";
+  const fs::path dir = test::temp_dir("viewer_live");
+  const std::string cli = "'" + test::cli_path().string() + "'";
+  const fs::path err = dir / "serve.err";
+  write_file_atomic(dir / "serve.sh", cli + " serve --bind 127.0.0.1:0 --ws 127.0.0.1:0 --idle-exit 2 --duration 60 --json '" +
+                                          (dir / "serve.json").string() + "' > /dev/null 2> '" + err.string() + "'\n");
+  std::thread server([&] { (void)test::run_command("bash '" + (dir / "serve.sh").string() + "'"); });
+  int udp_port = 0, ws_port = 0;
+  for (int i = 0; i < 200 && ws_port == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!fs::exists(err)) continue;
+    const std::string text = read_file(err);
+    std::smatch m1, m2;
+    if (std::regex_search(text, m1, std::regex("listening on 127\\.0\\.0\\.1:([0-9]+)")) &&
+        std::regex_search(text, m2, std::regex("websocket on ws://127\\.0\\.0\\.1:([0-9]+)/"))) {
+      udp_port = std::stoi(m1[1]);
+      ws_port = std::stoi(m2[1]);
+    }
+  }
+  if (ws_port == 0) {
+    server.join();
+    FAIL() << "serve did not start: " << (fs::exists(err) ? read_file(err) : "");
+  }
+  const std::string url = "ws://127.0.0.1:" + std::to_string(ws_port);
+  const auto page = test::run_command(cli + " view --live " + url + " --out '" + (dir / "live.html").string() + "'");
+  ASSERT_EQ(page.exit_code, 0) << page.output;
+  // The client streams while the page watches; serve ends 2 s after it.
+  test::CommandResult client;
+  std::thread sender;
+  {
+    auto owned = std::make_unique<Chromium>(chromium, dir / "profile", dir / "chromium.log");
+    Chromium& browser = *owned;
+    std::string session;
+    const Json target = browser.call("Target.createTarget", {{"url", "about:blank"}});
+    session = browser.call("Target.attachToTarget", {{"targetId", target["targetId"]}, {"flatten", true}})["sessionId"];
+    browser.call("Emulation.setDeviceMetricsOverride",
+                 {{"width", 800}, {"height", 600}, {"deviceScaleFactor", 1}, {"mobile", false}}, session);
+    browser.call("Page.navigate", {{"url", "file://" + (dir / "live.html").string()}}, session);
+    auto eval = [&](const std::string& js) {
+      const Json r = browser.call("Runtime.evaluate", {{"expression", js}, {"returnByValue", true}}, session);
+      if (r.contains("exceptionDetails")) throw Error("page: " + r["exceptionDetails"].dump());
+      return r["result"].value("value", Json());
+    };
+    // Up and past "hello": the scene exists (a canvas) and the hook is live.
+    Json st;
+    for (int i = 0; i < 200; ++i) {
+      const Json v = eval("JSON.stringify(window.omcViewer && omcViewer.live ? {c: omcViewer.connected(),"
+                          " canvas: !!document.querySelector('#omc-viewport canvas'), e: omcViewer.error || null} : null)");
+      if (v.is_string() && v.get<std::string>() != "null") {
+        st = Json::parse(v.get<std::string>());
+        if (st["canvas"].get<bool>() || !st["e"].is_null()) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_TRUE(st.is_object() && st["canvas"].get<bool>()) << "no live scene: " << st.dump();
+    EXPECT_TRUE(st["c"].get<bool>());
+    EXPECT_EQ(eval("getComputedStyle(document.getElementById('timeline').parentNode).display").get<std::string>(),
+              "none")
+        << "a live page has no timeline";
+    EXPECT_EQ(eval("omcViewer.liveFrame()").get<int>(), -1) << "no result before the client starts";
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const Image before = decode_png(b64_decode(browser.call("Page.captureScreenshot", {{"format", "png"}}, session)["data"]));
+    sender = std::thread([&] {
+      client = test::run_command(cli + " stream-client --target 127.0.0.1:" + std::to_string(udp_port) +
+                                 " --rate 60 --frames 240 --json '" + (dir / "client.json").string() + "'");
+    });
+    auto sample = [&] {
+      return Json::parse(eval("JSON.stringify({f: omcViewer.liveFrame(), n: omcViewer.messages(),"
+                              " text: document.getElementById('frame').textContent,"
+                              " counter: document.getElementById('omc-counter').textContent})")
+                             .get<std::string>());
+    };
+    // The client needs a moment to start (it loads the model's layout).
+    Json a = sample();
+    for (int i = 0; i < 200 && a["f"].get<int>() < 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      a = sample();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // a few frames drawn
+    const Image shot = decode_png(b64_decode(browser.call("Page.captureScreenshot", {{"format", "png"}}, session)["data"]));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    const Json b = sample();
+    std::cout << "live frames " << a["f"] << " -> " << b["f"] << ", messages " << b["n"] << ", counter '"
+              << b["counter"].get<std::string>() << "'\n";
+    EXPECT_GE(a["f"].get<int>(), 0) << "no result drawn";
+    EXPECT_GT(b["f"].get<int>(), a["f"].get<int>()) << "the live frame did not advance";
+    EXPECT_LT(b["f"].get<int>(), 240) << "a frame number the client never sent";
+    EXPECT_EQ(b["text"].get<std::string>(), std::to_string(b["f"].get<int>()));
+    EXPECT_NE(b["counter"].get<std::string>().find("live"), std::string::npos);
+    const SceneStats ss = scene_stats(shot);
+    std::cout << "live screenshot: bright " << ss.bright << ", green " << ss.green << " of " << ss.total << "\n";
+    EXPECT_GT(ss.bright, 300) << "the live canvas looks blank";
+    EXPECT_GT(ss.green, 20) << "no visible-marker pixels";
+    EXPECT_GT(pixels_differing(before, shot), 300) << "the results drew nothing (only the empty scene of hello)";
+    sender.join();
+    try {
+      browser.call("Browser.close", Json::object(), "", 5);
+    } catch (const Error&) {
+    }
+  }
+  server.join();
+  EXPECT_EQ(client.exit_code, 0) << client.output;
+  const Json s = load_json(dir / "serve.json");
+  EXPECT_GE(s["websocket"]["handshakes"].get<int>(), 1);
+  EXPECT_GE(s["websocket"]["results"].get<int>(), 2);
 }
 
 }  // namespace

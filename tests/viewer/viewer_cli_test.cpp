@@ -86,5 +86,27 @@ TEST(ViewCli, BadInputIsOneClearError) {
   fs::remove_all(dir);
 }
 
+TEST(ViewCli, LivePageHasTheUrlAndNoTake) {
+  if (!viewer_bundle_available()) GTEST_SKIP() << "no viewer bundle in this build";
+  const fs::path dir = test::temp_dir("view_cli_live");
+  const auto r = view("--live ws://127.0.0.1:9764 --title 'Lab <1>' --out '" + (dir / "live.html").string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json d = page_data(dir / "live.html");
+  EXPECT_EQ(d["format"], "openmocap-viewer-live");
+  EXPECT_EQ(d["url"], "ws://127.0.0.1:9764");
+  EXPECT_EQ(d["title"], "Lab <1>");
+  EXPECT_FALSE(d.contains("joints")) << "a live page carries no take";
+  EXPECT_NE(read_file(dir / "live.html").find("<title>Lab &lt;1&gt;</title>"), std::string::npos);
+  expect_one_error_line(view("--live http://127.0.0.1:9764 --out '" + (dir / "x.html").string() + "'"),
+                        "not a WebSocket URL");
+  expect_one_error_line(view("--live 'ws://a b' --out '" + (dir / "x.html").string() + "'"), "not a WebSocket URL");
+  save_json(dir / "tiny.json", test::tiny_solution(3, 30.0));
+  expect_one_error_line(view("'" + (dir / "tiny.json").string() + "' --live ws://127.0.0.1:1 --out '" +
+                             (dir / "x.html").string() + "'"),
+                        "not both");
+  expect_one_error_line(view("--out '" + (dir / "x.html").string() + "'"), "RESULT file");
+  EXPECT_FALSE(fs::exists(dir / "x.html"));
+}
+
 }  // namespace
 }  // namespace omc
