@@ -192,6 +192,7 @@ void WebSocketServer::accept_all() {
     }
     Client c;
     c.fd = fd;
+    c.accepted = std::chrono::steady_clock::now();
     clients_.push_back(std::move(c));
   }
 }
@@ -300,8 +301,15 @@ bool WebSocketServer::client_frames(Client& c) {
 
 void WebSocketServer::poll() {
   accept_all();
+  const auto now = std::chrono::steady_clock::now();
   for (Client& c : clients_) {
     if (c.fd < 0) continue;
+    if (!c.upgraded && !c.closing &&
+        now - c.accepted > std::chrono::duration<double>(options_.handshake_timeout_s)) {
+      ++stats_.rejected;
+      close_client(c);
+      continue;
+    }
     bool ok = c.closing || read_client(c);
     if (ok && !c.closing) ok = c.upgraded ? client_frames(c) : handshake(c);
     if (ok && !c.closing && c.upgraded) ok = client_frames(c);  // frames sent right behind the request

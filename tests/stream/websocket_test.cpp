@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <random>
 #include <string>
 #include <thread>
 
@@ -249,6 +250,39 @@ TEST(WebSocket, SlowClientDropsMessagesInsteadOfBlocking) {
   EXPECT_EQ(server.stats().dropped, static_cast<std::uint64_t>(200 - delivered));
   EXPECT_EQ(server.stats().sent, static_cast<std::uint64_t>(delivered));
   EXPECT_EQ(server.clients(), 1);
+}
+
+TEST(WebSocket, IdleConnectionsTimeOutAndGarbageNeverCrashes) {
+  WsOptions o;
+  o.handshake_timeout_s = 0.2;
+  o.max_clients = 4;
+  WebSocketServer server(Endpoint::parse("127.0.0.1:0"), o);
+  {
+    RawClient idle(server);  // connects, never speaks
+    EXPECT_TRUE(idle.closed_by_server());
+  }
+  EXPECT_EQ(server.stats().rejected, 1u);
+  std::mt19937 rng(7);
+  for (int round = 0; round < 40; ++round) {
+    RawClient c(server);
+    std::string junk(1 + rng() % 600, '\0');
+    for (char& ch : junk) ch = static_cast<char>(rng());
+    if (round % 2) {
+      c.handshake();  // upgraded first: then the junk is read as client frames
+      ASSERT_EQ(server.clients(), 1);
+    }
+    c.send_all(junk);
+    for (int i = 0; i < 5; ++i) server.poll();
+    server.broadcast("still here");
+  }
+  // Junk either closed its client or was waited on; a fresh client still works.
+  RawClient ok(server);
+  EXPECT_EQ(ok.handshake().rfind("HTTP/1.1 101", 0), 0u);
+  server.broadcast("after the junk");
+  std::uint8_t op = 0;
+  std::string payload;
+  ASSERT_TRUE(ok.frame(op, payload));
+  EXPECT_EQ(payload, "after the junk");
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 // a client that errs or violates the protocol is closed (counted).
 // Client frames are read only to answer ping (pong) and close; text and
 // binary messages from the browser are ignored.
+#include <chrono>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -33,6 +34,9 @@ struct WsOptions {
   /// partly sent message and control replies); a message that does not fit
   /// is dropped for that client.
   std::size_t max_queued_bytes = 1 << 20;
+  /// A connection that has not completed its handshake after this long is
+  /// closed (counted as rejected), so idle sockets cannot hold every slot.
+  double handshake_timeout_s = 5.0;
 };
 
 struct WsStats {
@@ -75,6 +79,7 @@ class WebSocketServer {
     std::string in;                 ///< request bytes, then client frame bytes
     std::vector<std::uint8_t> out;  ///< not yet written to the socket
     bool closing = false;           ///< close after `out` is flushed
+    std::chrono::steady_clock::time_point accepted{};
   };
   void accept_all();
   bool read_client(Client& c);  ///< false = close it
