@@ -19,6 +19,8 @@ Labels sample_labels() {
   return m;
 }
 
+// Dyadic sample values: exact in float whether or not the compiler contracts
+// a * b + c into an FMA (-march=native), so the committed seed bytes match.
 Frame sample_frame(PositionEncoding enc, int k = 53) {
   Frame m;
   m.session = 7;
@@ -29,7 +31,7 @@ Frame sample_frame(PositionEncoding enc, int k = 53) {
   m.positions.resize(static_cast<std::size_t>(k) * 3);
   for (int i = 0; i < k; ++i) {
     m.visible[i] = (i % 3 != 1);
-    for (int c = 0; c < 3; ++c) m.positions[i * 3 + c] = m.visible[i] ? 0.01f * i + c - 0.5f : 0.0f;
+    for (int c = 0; c < 3; ++c) m.positions[i * 3 + c] = m.visible[i] ? 0.015625f * i + c - 0.5f : 0.0f;
   }
   return m;
 }
@@ -44,11 +46,11 @@ Result sample_result() {
   m.flags = result_valid | result_out_of_order;
   m.num_visible = 37;
   for (int j = 0; j < 31; ++j) {
-    for (int c = 0; c < 3; ++c) m.joints.push_back(0.1f * j + c);
+    for (int c = 0; c < 3; ++c) m.joints.push_back(0.125f * j + c);
     m.rotations.insert(m.rotations.end(), {1.0f, 0.0f, 0.0f, 0.0f});
   }
   for (int k = 0; k < 41; ++k)
-    for (int c = 0; c < 3; ++c) m.markers.push_back(-0.2f * k + c);
+    for (int c = 0; c < 3; ++c) m.markers.push_back(-0.25f * k + c);
   return m;
 }
 
