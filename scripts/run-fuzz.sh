@@ -3,10 +3,13 @@
 # seeding the corpus from the shared data files (when present) and the
 # fixtures under fuzz/seeds/. Exits non-zero when a target finds a crash.
 # Usage: scripts/run-fuzz.sh [SECONDS_PER_TARGET=20]
+# FUZZ_SEED (default 1) fixes libFuzzer's seed so that a CI failure can be
+# replayed; FUZZ_SEED=0 picks a random seed (use it for long local hunts).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-${FUZZ_SECONDS:-20}}"
 data="${OPENMOCAP_DATA:-../shared/data}"
+seed="${FUZZ_SEED:-1}"
 build=build-fuzz
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_COMPILER=clang++-14 -DOPENMOCAP_FUZZ=ON >/dev/null
@@ -39,8 +42,8 @@ for exe in "$build"/bin/fuzz_*; do
     esac
   done
   [ -d "fuzz/seeds/$name" ] && cp fuzz/seeds/"$name"/* "$corpus"/ 2>/dev/null || true
-  echo "fuzz: $name for ${seconds}s"
-  if ! "$exe" "$corpus" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 \
+  echo "fuzz: $name for ${seconds}s (seed $seed)"
+  if ! "$exe" "$corpus" -max_total_time="$seconds" -seed="$seed" -max_len=65536 -rss_limit_mb=2048 \
         -artifact_prefix="$build/crash-$name-" >"$build/$name.log" 2>&1; then
     echo "fuzz: $name FAILED; see $build/$name.log"; tail -30 "$build/$name.log"; status=1
   else

@@ -225,8 +225,11 @@ void parse_parameters(Reader& r, C3dFile& out) {
         // Dimensions larger than the record (BTK's badParameterOffset
         // sample): the last dimension is cut to what the record holds.
         const std::int64_t room = offpos + next - data - 1;
-        const std::int64_t inner = width * static_cast<std::int64_t>(product(std::vector<int>(p.dims.begin(), p.dims.end() - 1)));
-        if (room < 0 || p.dims.empty() || inner == 0)
+        // A scalar (no dimensions) has no last dimension to cut.
+        const std::int64_t inner =
+            p.dims.empty() ? 0
+                           : width * static_cast<std::int64_t>(product(std::vector<int>(p.dims.begin(), p.dims.end() - 1)));
+        if (room < 0 || inner == 0)
           r.fail(data, fmt::format("parameter {}: its {} data bytes run past the next record (offset {})", name,
                                    nbytes, next));
         p.dims.back() = static_cast<int>(room / inner);

@@ -43,6 +43,20 @@ struct Writer {
     params += data;
     params += '\0';
   }
+  // A record whose offset to the next record is `next` whatever its size
+  // (for malformed files).
+  void param_with_next(int gid, const std::string& name, int type, std::vector<int> dims, const std::string& data,
+                       std::int16_t next) {
+    params += static_cast<char>(name.size());
+    params += static_cast<char>(gid);
+    params += name;
+    i16(next);
+    params += static_cast<char>(type);
+    params += static_cast<char>(dims.size());
+    for (int d : dims) params += static_cast<char>(d);
+    params += data;
+    params += '\0';
+  }
   static std::string i16s(std::vector<std::int16_t> v) { return std::string(reinterpret_cast<char*>(v.data()), 2 * v.size()); }
   static std::string f32s(std::vector<float> v) { return std::string(reinterpret_cast<char*>(v.data()), 4 * v.size()); }
   static std::string chars(const std::vector<std::string>& v, int width) {
@@ -177,6 +191,31 @@ TEST(C3d, ErrorsNameFileAndOffset) {
   } catch (const omc::Error& e) {
     EXPECT_EQ(e.offset(), 515);
     EXPECT_NE(std::string(e.what()).find("processor"), std::string::npos);
+  }
+}
+
+// Found by fuzz_c3d: a scalar (no dimensions) whose data runs past its
+// record's offset has no last dimension to cut; an error, not an abort.
+TEST(C3d, ScalarLargerThanItsRecordIsAnError) {
+  Writer w;
+  w.group(1, "POINT");
+  w.param_with_next(1, "RATE", 4, {}, Writer::f32s({100.0f}), 4);
+  std::string sec(4, '\0');
+  sec[1] = 0x50;
+  sec[2] = 1;
+  sec[3] = 84;
+  sec += w.params;
+  sec.resize(512, '\0');
+  std::string h(512, '\0');
+  h[0] = 2;
+  h[1] = 0x50;
+  const std::string bytes = h + sec;
+  try {
+    omc::parse_c3d(bytes, "scalar.c3d");
+    FAIL() << "expected omc::Error";
+  } catch (const omc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("RATE"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("scalar.c3d"), std::string::npos) << e.what();
   }
 }
 
