@@ -7,6 +7,7 @@
 
 #include <random>
 
+#include "openmocap/solver/random_weights.hpp"
 #include "openmocap/solver/solver_model.hpp"
 #ifdef OPENMOCAP_HAVE_TORCH
 #include "openmocap/train/nets.hpp"
@@ -31,56 +32,6 @@ SolverConfig bench_config() {
   return c;
 }
 
-NpzArchive random_weights(const SolverConfig& c) {
-  std::mt19937 rng(2);
-  std::normal_distribution<float> n(0, 0.1f);
-  NpzArchive w;
-  auto add = [&](const std::string& name, std::vector<size_t> shape) {
-    size_t sz = 1;
-    for (auto s : shape) sz *= s;
-    std::vector<float> v(sz);
-    for (auto& x : v) x = n(rng);
-    w[name] = NpyArray::from_floats(shape, v.data());
-  };
-  const size_t W = c.width, K = c.num_markers(), J = c.num_joints(), H = c.mlp_ratio * c.width;
-  auto lin = [&](const std::string& p, size_t in, size_t out) {
-    add(p + ".weight", {out, in});
-    add(p + ".bias", {out});
-  };
-  auto blocks = [&](const std::string& p, int depth) {
-    for (int i = 0; i < depth; ++i) {
-      auto b = p + ".blocks." + std::to_string(i);
-      add(b + ".norm1.weight", {W});
-      add(b + ".norm1.bias", {W});
-      lin(b + ".qkv", W, 3 * W);
-      lin(b + ".proj", W, W);
-      add(b + ".norm2.weight", {W});
-      add(b + ".norm2.bias", {W});
-      lin(b + ".fc1", W, H);
-      lin(b + ".fc2", H, W);
-    }
-    add(p + ".norm.weight", {W});
-    add(p + ".norm.bias", {W});
-  };
-  lin("position.embed_in", 3, W);
-  lin("position.embed_out", W, W);
-  add("position.marker_id", {K, W});
-  add("position.occluded_token", {W});
-  add("position.joint_query", {J, W});
-  blocks("position", c.depth);
-  lin("position.marker_head", W, 3);
-  lin("position.joint_head", W, 3);
-  lin("rotation.marker_embed_in", 3, W);
-  lin("rotation.marker_embed_out", W, W);
-  add("rotation.marker_id", {K, W});
-  lin("rotation.joint_embed_in", 3, W);
-  lin("rotation.joint_embed_out", W, W);
-  add("rotation.joint_query", {J, W});
-  blocks("rotation", c.rot_depth);
-  lin("rotation.head", W, 6);
-  return w;
-}
-
 struct Input {
   std::vector<Vec3f> markers;
   std::vector<std::uint8_t> visible;
@@ -101,7 +52,7 @@ const SolverModel& model() {
   static const SolverModel m = [] {
     ModelCard card;
     card.config = bench_config();
-    return SolverModel::from_weights(card, random_weights(card.config));
+    return SolverModel::from_weights(card, random_solver_weights(card.config, 2, 0.1f));
   }();
   return m;
 }

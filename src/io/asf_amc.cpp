@@ -15,15 +15,6 @@ namespace {
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
 
-char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
-
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (size_t i = 0; i < a.size(); ++i)
-    if (lower(a[i]) != lower(b[i])) return false;
-  return true;
-}
-
 // Splits on white space; '(' and ')' also separate (ASF limits).
 void tokens(std::string_view line, std::vector<std::string_view>& out, bool parens = false) {
   out.clear();
@@ -135,7 +126,7 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& file, const AsfR
       if (in_bone) throw Error::at_line(file, ln, "expected 'end' closing the bone before " + std::string(tk[0]));
       if (in_hier_block) throw Error::at_line(file, ln, "expected 'end' closing :hierarchy before " + std::string(tk[0]));
       section.assign(tk[0].begin(), tk[0].end());
-      for (auto& c : section) c = lower(c);
+      for (auto& c : section) c = ascii_lower(c);
       if (section == ":name" && tk.size() > 1) a.name = std::string(tk[1]);
       if (section == ":bonedata") have_bonedata = true;
       if (section == ":hierarchy") have_hierarchy = true;

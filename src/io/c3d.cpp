@@ -11,6 +11,7 @@
 #include <map>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/core/file.hpp"
 
 namespace omc {
@@ -18,23 +19,10 @@ namespace {
 
 constexpr std::int64_t kBlock = 512;
 
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    if (std::toupper(static_cast<unsigned char>(a[i])) != std::toupper(static_cast<unsigned char>(b[i])))
-      return false;
-  return true;
-}
-
 std::string rtrim(std::string s) {
   while (!s.empty() && (s.back() == ' ' || s.back() == '\0' || s.back() == '\t' || s.back() == '\r' ||
                         s.back() == '\n'))
     s.pop_back();
-  return s;
-}
-
-std::string to_upper(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   return s;
 }
 
@@ -719,21 +707,15 @@ C3dFile read_c3d(const std::filesystem::path& path) {
   return parse_c3d(bytes, path.string());
 }
 
+double c3d_metres_per_unit(const C3dFile& f) {
+  const std::string u = rtrim(f.point_units);
+  if (u.empty()) return 0.001;  // the specification's default
+  if (const auto unit = parse_length_unit(u)) return *unit;
+  throw Error::in_file(f.name, fmt::format("POINT:UNITS is '{}' (expected mm, cm, dm, m or in)", f.point_units));
+}
+
 MarkerSequence to_marker_sequence(const C3dFile& f) {
-  double unit = 0.001;
-  const std::string u = to_upper(f.point_units);
-  if (u.empty() || u == "MM")
-    unit = 0.001;
-  else if (u == "CM")
-    unit = 0.01;
-  else if (u == "DM")
-    unit = 0.1;
-  else if (u == "M")
-    unit = 1.0;
-  else if (u == "IN" || u == "INCH" || u == "INCHES")
-    unit = 0.0254;
-  else
-    throw Error::in_file(f.name, fmt::format("POINT:UNITS is '{}' (expected mm, cm, dm, m or in)", f.point_units));
+  const double unit = c3d_metres_per_unit(f);
   MarkerSequence m;
   m.source_format = "c3d";
   m.fps = f.point_rate;

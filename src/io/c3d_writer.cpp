@@ -10,37 +10,13 @@
 #include <limits>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/core/file.hpp"
 
 namespace omc {
 namespace {
 
 constexpr std::size_t kBlock = 512;
-
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    if (std::toupper(static_cast<unsigned char>(a[i])) != std::toupper(static_cast<unsigned char>(b[i])))
-      return false;
-  return true;
-}
-
-std::string to_upper(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return s;
-}
-
-// Metres per file unit, as to_marker_sequence reads POINT:UNITS.
-bool metres_per_unit(const std::string& units, double& unit) {
-  const std::string u = to_upper(units);
-  if (u.empty() || u == "MM") unit = 0.001;
-  else if (u == "CM") unit = 0.01;
-  else if (u == "DM") unit = 0.1;
-  else if (u == "M") unit = 1.0;
-  else if (u == "IN" || u == "INCH" || u == "INCHES") unit = 0.0254;
-  else return false;
-  return true;
-}
 
 void put_u16(std::string& out, std::size_t at, unsigned v) {
   out[at] = static_cast<char>(v & 0xFF);
@@ -481,9 +457,7 @@ C3dFile c3d_with_markers(const C3dFile* original, const MarkerSequence& m, const
 
   if (original) {
     C3dFile f = *original;
-    double unit = 0.001;
-    if (!metres_per_unit(f.point_units, unit))
-      throw Error::in_file(f.name, fmt::format("POINT:UNITS is '{}' (expected mm, cm, dm, m or in)", f.point_units));
+    const double unit = c3d_metres_per_unit(f);
     if (m.frames != f.frames)
       throw Error::in_file(f.name, fmt::format("the markers have {} frames but the C3D has {}", m.frames, f.frames));
     const std::size_t P = static_cast<std::size_t>(f.point_count);
@@ -523,9 +497,9 @@ C3dFile c3d_with_markers(const C3dFile* original, const MarkerSequence& m, const
     return f;
   }
 
-  double unit = 0.001;
-  if (!metres_per_unit(options.units, unit) || options.units.empty())
-    throw Error(fmt::format("C3D units '{}' (expected mm, cm, dm, m or in)", options.units));
+  const std::optional<double> parsed_unit = parse_length_unit(options.units);
+  if (!parsed_unit) throw Error(fmt::format("C3D units '{}' (expected mm, cm, dm, m or in)", options.units));
+  const double unit = *parsed_unit;
   if (!(m.fps > 0) || !std::isfinite(m.fps)) throw Error(fmt::format("marker rate {} Hz is not positive", m.fps));
   if (!(options.scale != 0) || !std::isfinite(options.scale))
     throw Error(fmt::format("C3D scale {} must be a non-zero number", options.scale));

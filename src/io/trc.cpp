@@ -20,13 +20,6 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
-  return true;
-}
-
 // Tab-separated fields, each trimmed of spaces. A line without a tab is split
 // on runs of white space instead (hand-edited files), which cannot hold
 // empty fields.
@@ -54,16 +47,6 @@ std::vector<std::string_view> fields(std::string_view line) {
 
 bool blank(std::string_view line) {
   return std::all_of(line.begin(), line.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); });
-}
-
-bool metres_per_unit(std::string_view u, double& unit) {
-  if (iequals(u, "mm") || iequals(u, "millimeters") || iequals(u, "millimetres")) unit = 0.001;
-  else if (iequals(u, "cm") || iequals(u, "centimeters") || iequals(u, "centimetres")) unit = 0.01;
-  else if (iequals(u, "dm")) unit = 0.1;
-  else if (iequals(u, "m") || iequals(u, "meters") || iequals(u, "metres")) unit = 1.0;
-  else if (iequals(u, "in") || iequals(u, "inch") || iequals(u, "inches")) unit = 0.0254;
-  else return false;
-  return true;
 }
 
 bool is_nan_token(std::string_view s) { return iequals(s, "nan") || iequals(s, "-nan") || iequals(s, "+nan"); }
@@ -120,8 +103,9 @@ MarkerSequence parse_trc(std::string_view text, const std::string& name) {
   const std::int64_t num_frames = count("NumFrames");
   const std::int64_t K = count("NumMarkers");
   const std::string_view units = value_of("Units", true);
-  double unit = 0;
-  if (!metres_per_unit(units, unit)) throw fail(2, fmt::format("Units is '{}' (expected mm, cm, dm, m or in)", units));
+  const std::optional<double> parsed_unit = parse_length_unit(units);
+  if (!parsed_unit) throw fail(2, fmt::format("Units is '{}' (expected mm, cm, dm, m or in)", units));
+  const double unit = *parsed_unit;
 
   // Labels at columns 3, 6, 9, ... of line 4.
   const auto lab = fields(lines[3]);
@@ -198,8 +182,9 @@ MarkerSequence parse_trc(std::string_view text, const std::string& name) {
 MarkerSequence read_trc(const std::filesystem::path& path) { return parse_trc(read_file(path), path.string()); }
 
 std::string format_trc(const MarkerSequence& m, const TrcWriteOptions& o) {
-  double unit = 0;
-  if (!metres_per_unit(o.units, unit)) throw Error(fmt::format("TRC units '{}' (expected mm, cm, dm, m or in)", o.units));
+  const std::optional<double> parsed_unit = parse_length_unit(o.units);
+  if (!parsed_unit) throw Error(fmt::format("TRC units '{}' (expected mm, cm, dm, m or in)", o.units));
+  const double unit = *parsed_unit;
   if (o.precision < 0 || o.precision > 12) throw Error(fmt::format("TRC precision {} (expected 0..12)", o.precision));
   if (!(m.fps > 0) || !std::isfinite(m.fps)) throw Error(fmt::format("marker rate {} Hz is not positive", m.fps));
   const std::size_t K = m.labels.size();

@@ -10,16 +10,11 @@
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
 #include "openmocap/markers/marker_layout.hpp"
+#include "openmocap/core/text.hpp"
 
 namespace omc {
 
 namespace {
-
-std::string lower(std::string_view s) {
-  std::string r(s);
-  for (auto& c : r) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return r;
-}
 
 std::string trim(std::string_view s) {
   const auto a = s.find_first_not_of(" \t\r\n"), b = s.find_last_not_of(" \t\r\n");
@@ -31,7 +26,7 @@ bool all_digits(std::string_view s) {
 }
 
 bool starts_with_ci(std::string_view s, std::string_view p) {
-  return s.size() >= p.size() && lower(s.substr(0, p.size())) == lower(p);
+  return s.size() >= p.size() && to_lower(s.substr(0, p.size())) == to_lower(p);
 }
 
 }  // namespace
@@ -123,7 +118,7 @@ LabelMap map_labels(const std::vector<std::string>& input, const std::vector<std
   std::map<std::string, int> exact, ci;
   for (int k = 0; k < K; ++k) {
     exact.emplace(layout[k], k);
-    ci.emplace(lower(layout[k]), k);
+    ci.emplace(to_lower(layout[k]), k);
   }
   const std::string where = options.source.empty() ? std::string("take") : options.source;
   // A map file's targets must be layout markers: a typo would otherwise drop
@@ -139,7 +134,7 @@ LabelMap map_labels(const std::vector<std::string>& input, const std::vector<std
     for (size_t i = 0; i < keys.size(); ++i)
       if (keys[i] == stripped) return static_cast<int>(i);
     for (size_t i = 0; i < keys.size(); ++i)
-      if (lower(keys[i]) == lower(full) || lower(keys[i]) == lower(stripped)) return static_cast<int>(i);
+      if (to_lower(keys[i]) == to_lower(full) || to_lower(keys[i]) == to_lower(stripped)) return static_cast<int>(i);
     return -1;
   };
   std::vector<std::string> map_keys;
@@ -171,14 +166,14 @@ LabelMap map_labels(const std::vector<std::string>& input, const std::vector<std
       how[i] = s == full ? "exact" : "prefix";
       continue;
     }
-    if (auto it = ci.find(lower(s)); it != ci.end()) {
+    if (auto it = ci.find(to_lower(s)); it != ci.end()) {
       target[i] = it->second;
       how[i] = "case";
       continue;
     }
     if (options.aliases) {
       for (const auto& a : builtin_label_aliases())
-        if (lower(a.alias) == lower(s))
+        if (to_lower(a.alias) == to_lower(s))
           if (auto it = exact.find(a.marker); it != exact.end()) {
             target[i] = it->second;
             how[i] = std::string("alias ") + a.alias;

@@ -17,6 +17,7 @@
 #include "openmocap/core/file.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
 #include "openmocap/solver/metrics.hpp"
+#include "openmocap/core/text.hpp"
 
 namespace omc {
 
@@ -28,10 +29,6 @@ fs::path default_model_dir() {
 }
 
 namespace {
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 std::string join(const std::vector<std::string>& v) {
   std::string s;
   for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i];
@@ -87,7 +84,7 @@ std::string trc_units(const fs::path& path) {
   };
   const auto keys = split(lines[1]), vals = split(lines[2]);
   for (size_t i = 0; i < keys.size() && i < vals.size(); ++i)
-    if (keys[i] == "Units") return lower(vals[i]);
+    if (keys[i] == "Units") return to_lower(vals[i]);
   return "m";
 }
 
@@ -130,13 +127,13 @@ Take take_from_sequence(const MarkerSequence& seq, const SolverConfig& c, const 
 
 Take read_take(const fs::path& path, const SolverConfig& c, const TakeReadOptions& options) {
   if (!fs::exists(path)) throw Error::in_file(path.string(), "input not found");
-  std::string ext = lower(path.extension().string());
+  std::string ext = to_lower(path.extension().string());
   if (ext == ".c3d") {
     const C3dFile file = read_c3d(path);
     MarkerSequence seq = to_marker_sequence(file);
     Take t = take_from_sequence(seq, c, path.string(), options);
     t.format = "c3d";
-    t.units = file.point_units.empty() ? std::string("mm") : lower(file.point_units);
+    t.units = file.point_units.empty() ? std::string("mm") : to_lower(file.point_units);
     return t;
   }
   if (ext == ".trc") {

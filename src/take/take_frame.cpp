@@ -10,15 +10,11 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/markers/marker_layout.hpp"
+#include "openmocap/core/text.hpp"
 
 namespace omc {
 
 namespace {
-
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 double median(std::vector<double> v) {
   if (v.empty()) return NAN;
@@ -76,7 +72,7 @@ std::vector<Part> body_parts(const std::vector<std::string>& names, const std::s
   if (from_layout) return parts;
   // Unknown layout: Vicon-style names.
   for (size_t k = 0; k < names.size(); ++k) {
-    const std::string n = lower(names[k]);
+    const std::string n = to_lower(names[k]);
     auto has = [&](const char* s) { return n.find(s) != std::string::npos; };
     if (has("head") || has("fhd") || has("bhd")) parts[k] = Part::Head;
     if (has("toe") || has("hee") || has("hel") || has("ank") || has("mt5") || has("mt1") || has("foot"))
@@ -92,18 +88,13 @@ std::string axis_name(int axis, bool negative) { return kAxes[axis + (negative ?
 }  // namespace
 
 double metres_per_unit(const std::string& unit) {
-  const std::string u = lower(unit);
-  if (u == "m") return 1.0;
-  if (u == "dm") return 0.1;
-  if (u == "cm") return 0.01;
-  if (u == "mm") return 0.001;
-  if (u == "in") return 0.0254;
+  if (const auto metres = parse_length_unit(unit)) return *metres;
   throw Error("unknown unit '" + unit + "' (expected m, dm, cm, mm or in)");
 }
 
 Mat3 rotation_to_z_up(const std::string& up) {
   Mat3 R;
-  const std::string u = lower(up);
+  const std::string u = to_lower(up);
   // Rows: the new x, y, z as combinations of the old coordinates.
   if (u == "z" || u == "+z")
     R.setIdentity();
@@ -126,7 +117,7 @@ TakeFrameReport normalise_take_frame(Take& t, const std::vector<std::string>& na
                                      const TakeFrameOptions& o) {
   TakeFrameReport r;
   if (static_cast<int>(names.size()) != t.markers) throw Error("normalise_take_frame: marker names do not match the take");
-  r.file_units = t.units.empty() ? std::string("m") : lower(t.units);
+  r.file_units = t.units.empty() ? std::string("m") : to_lower(t.units);
   double file_mpu = 1.0;
   try {
     file_mpu = metres_per_unit(r.file_units);
@@ -136,8 +127,8 @@ TakeFrameReport normalise_take_frame(Take& t, const std::vector<std::string>& na
   // --- units
   const double raw_extent = median_extent(t, 1.0);
   const bool have_extent = std::isfinite(raw_extent) && raw_extent > 0;
-  if (lower(o.units) != "auto") {
-    r.units = lower(o.units);
+  if (to_lower(o.units) != "auto") {
+    r.units = to_lower(o.units);
     r.scale = metres_per_unit(r.units) / file_mpu;
     r.units_reason = fmt::format("--units {}: the file's numbers taken as {} (the file says {})", r.units, r.units,
                                  r.file_units);
@@ -179,8 +170,8 @@ TakeFrameReport normalise_take_frame(Take& t, const std::vector<std::string>& na
     for (auto& p : t.positions) p *= static_cast<float>(r.scale);
 
   // --- up axis
-  if (lower(o.up) != "auto") {
-    r.up = lower(o.up);
+  if (to_lower(o.up) != "auto") {
+    r.up = to_lower(o.up);
     if (r.up[0] == '+') r.up = r.up.substr(1);
     r.rotation = rotation_to_z_up(r.up);
     r.up_reason = "--up " + r.up;

@@ -10,6 +10,7 @@
 #include "openmocap/solver/alignment.hpp"
 #include "openmocap/solver/metrics.hpp"
 #include "openmocap/solver/model_config.hpp"
+#include "openmocap/solver/random_weights.hpp"
 #include "openmocap/solver/solver_model.hpp"
 #include "test_data.hpp"
 
@@ -112,60 +113,6 @@ SolverConfig tiny_config(int K = 10, int J = 6) {
   return c;
 }
 
-// Random weights with the parameter names of src/train/nets.cpp.
-NpzArchive random_weights(const SolverConfig& c, unsigned seed = 1) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> n(0, 0.3f);
-  NpzArchive w;
-  auto add = [&](const std::string& name, std::vector<size_t> shape) {
-    size_t sz = 1;
-    for (auto s : shape) sz *= s;
-    std::vector<float> v(sz);
-    for (auto& x : v) x = n(rng);
-    w[name] = NpyArray::from_floats(shape, v.data());
-  };
-  const size_t W = c.width, K = c.num_markers(), J = c.num_joints(), H = c.mlp_ratio * c.width;
-  auto lin = [&](const std::string& p, size_t in, size_t out) {
-    add(p + ".weight", {out, in});
-    add(p + ".bias", {out});
-  };
-  auto blocks = [&](const std::string& p, int depth) {
-    for (int i = 0; i < depth; ++i) {
-      auto b = p + ".blocks." + std::to_string(i);
-      lin(b + ".norm1", 0, W);
-      w.erase(b + ".norm1.weight");
-      add(b + ".norm1.weight", {W});
-      lin(b + ".qkv", W, 3 * W);
-      lin(b + ".proj", W, W);
-      add(b + ".norm2.weight", {W});
-      add(b + ".norm2.bias", {W});
-      lin(b + ".fc1", W, H);
-      lin(b + ".fc2", H, W);
-    }
-    add(p + ".norm.weight", {W});
-    add(p + ".norm.bias", {W});
-  };
-  lin("position.embed_in", 3, W);
-  lin("position.embed_out", W, W);
-  add("position.marker_id", {K, W});
-  add("position.occluded_token", {W});
-  add("position.joint_query", {J, W});
-  blocks("position", c.depth);
-  lin("position.marker_head", W, 3);
-  lin("position.joint_head", W, 3);
-  lin("rotation.marker_embed_in", 3, W);
-  lin("rotation.marker_embed_out", W, W);
-  add("rotation.marker_id", {K, W});
-  if (c.use_joint_tokens) {
-    lin("rotation.joint_embed_in", 3, W);
-    lin("rotation.joint_embed_out", W, W);
-  }
-  add("rotation.joint_query", {J, W});
-  blocks("rotation", c.rot_depth);
-  lin("rotation.head", W, 6);
-  return w;
-}
-
 TEST(ModelFiles, CardRoundTripsAndModelLoads) {
   ModelCard card;
   card.config = tiny_config();
@@ -173,7 +120,7 @@ TEST(ModelFiles, CardRoundTripsAndModelLoads) {
   card.training_time_s = 12.5;
   card.metrics = Json{{"val", {{"jpe_cm", 1.0}}}};
   auto dir = test::temp_dir("solver_model");
-  write_model_files(dir, card, random_weights(card.config));
+  write_model_files(dir, card, random_solver_weights(card.config));
   auto files = read_model_files(dir);
   EXPECT_EQ(files.card.config.marker_names, card.config.marker_names);
   EXPECT_EQ(files.card.config.parents, card.config.parents);
@@ -193,7 +140,7 @@ TEST(ModelFiles, CardRoundTripsAndModelLoads) {
 TEST(ModelFiles, MissingOrMisshapenParameterIsNamed) {
   ModelCard card;
   card.config = tiny_config();
-  auto w = random_weights(card.config);
+  auto w = random_solver_weights(card.config);
   w.erase("position.blocks.1.fc2.bias");
   try {
     SolverModel::from_weights(card, w);
@@ -201,7 +148,7 @@ TEST(ModelFiles, MissingOrMisshapenParameterIsNamed) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("position.blocks.1.fc2.bias"), std::string::npos);
   }
-  w = random_weights(card.config);
+  w = random_solver_weights(card.config);
   std::vector<float> v(5, 0.f);
   w["rotation.head.bias"] = NpyArray::from_floats({5}, v.data());
   EXPECT_THROW(SolverModel::from_weights(card, w), Error);
@@ -241,10 +188,10 @@ TEST(SolverModel, BaselineArchModelIsRefusedByName) {
   ModelCard card;
   card.config = tiny_config();
   auto dir = test::temp_dir("solver_model_arch");
-  write_model_files(dir, card, random_weights(card.config));
+  write_model_files(dir, card, random_solver_weights(card.config));
   EXPECT_NO_THROW(SolverModel::load(dir));  // no arch = openmocap
   card.extra["arch"] = "denoiser";
-  write_model_files(dir, card, random_weights(card.config));
+  write_model_files(dir, card, random_solver_weights(card.config));
   try {
     SolverModel::load(dir);
     FAIL() << "expected an error";
@@ -258,7 +205,7 @@ TEST(SolverModel, BaselineArchModelIsRefusedByName) {
 TEST(SolverModel, BatchedEqualsSingleFrameAndWorkspaceIsReused) {
   ModelCard card;
   card.config = tiny_config();
-  auto model = SolverModel::from_weights(card, random_weights(card.config));
+  auto model = SolverModel::from_weights(card, random_solver_weights(card.config));
   const int K = 10, n = 5;
   auto fr = random_frames(n, K, 9);
   SolverModel::Workspace ws;
@@ -286,7 +233,7 @@ TEST(SolverModel, BatchedEqualsSingleFrameAndWorkspaceIsReused) {
 TEST(SolverModel, AllMissingFrameIsFlaggedAndNanIsMissing) {
   ModelCard card;
   card.config = tiny_config();
-  auto model = SolverModel::from_weights(card, random_weights(card.config));
+  auto model = SolverModel::from_weights(card, random_solver_weights(card.config));
   const int K = 10;
   auto fr = random_frames(3, K, 4, 0.0);
   for (int k = 0; k < K; ++k) fr.visible[K + k] = 0;  // frame 1: nothing visible
@@ -323,7 +270,7 @@ TEST(SolverModel, RotationsAreProperAndLocalRotationsComposeBack) {
   ModelCard card;
   card.config = tiny_config();
   card.config.use_joint_tokens = false;
-  auto model = SolverModel::from_weights(card, random_weights(card.config));
+  auto model = SolverModel::from_weights(card, random_solver_weights(card.config));
   auto fr = random_frames(1, 10, 2);
   SolverModel::Workspace ws;
   SolverModel::Output o;

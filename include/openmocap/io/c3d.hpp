@@ -140,6 +140,10 @@ struct C3dFile {
   int analog_sample_count() const { return frames * analog_samples_per_frame; }
 };
 
+/// Metres per POINT unit (POINT:UNITS; empty = mm). Throws omc::Error naming
+/// the file for a unit it does not know.
+double c3d_metres_per_unit(const C3dFile& file);
+
 /// Reads a C3D file; throws omc::Error naming the file and byte offset.
 C3dFile read_c3d(const std::filesystem::path& path);
 /// Parses C3D bytes; `name` is used in errors. Throws omc::Error only.
