@@ -13,7 +13,7 @@ namespace omc::train {
 namespace nn = torch::nn;
 
 const std::vector<std::string>& known_archs() {
-  static const std::vector<std::string> a = {"openmocap", "denoiser", "no-chain", "coupled"};
+  static const std::vector<std::string> a = {"openmocap", "denoiser", "no-chain", "coupled", "neighbour-fill"};
   return a;
 }
 
@@ -54,25 +54,6 @@ ArchOptions ArchOptions::from_json(const Json& j) {
   return o;
 }
 
-namespace {
-nn::ModuleList make_blocks(const SolverConfig& c, int depth) {
-  nn::ModuleList list;
-  for (int i = 0; i < depth; ++i) list->push_back(Block(c.width, c.heads, c.mlp_ratio * c.width));
-  return list;
-}
-torch::Tensor run_blocks(nn::ModuleList& blocks, torch::Tensor x) {
-  for (const auto& m : *blocks) x = m->as<BlockImpl>()->forward(x);
-  return x;
-}
-/// PositionNet's marker tokens: embed(position) or the occluded token, + id.
-torch::Tensor marker_tokens(nn::Linear& a, nn::Linear& b, const torch::Tensor& occluded_token,
-                            const torch::Tensor& marker_id, const torch::Tensor& x_in, const torch::Tensor& vis) {
-  const auto B = x_in.size(0), K = x_in.size(1), W = marker_id.size(1);
-  auto pos = b(torch::gelu(a(x_in), "tanh"));
-  return torch::where(vis, pos, occluded_token.view({1, 1, W}).expand({B, K, W})) + marker_id;
-}
-}  // namespace
-
 // ---- denoiser ----
 
 DenoiserNetImpl::DenoiserNetImpl(const SolverConfig& c, const ArchOptions& o)
@@ -111,10 +92,7 @@ DenoiserNetImpl::Output DenoiserNetImpl::forward(const torch::Tensor& markers, c
 NoChainNetImpl::NoChainNetImpl(const SolverConfig& c, const ArchOptions& o) : config(c) {
   c.validate();
   const int W = c.width, K = c.num_markers(), J = c.num_joints();
-  embed_in = register_module("embed_in", nn::Linear(3, W));
-  embed_out = register_module("embed_out", nn::Linear(W, W));
-  marker_id = register_parameter("marker_id", torch::randn({K, W}) * 0.02);
-  occluded_token = register_parameter("occluded_token", torch::randn({W}) * 0.02);
+  register_marker_tokens(*this, c, embed_in, embed_out, marker_id, occluded_token);
   blocks = register_module("blocks", make_blocks(c, c.depth));
   norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({W})));
   marker_head = register_module("marker_head", nn::Linear(W, 3));
@@ -123,14 +101,12 @@ NoChainNetImpl::NoChainNetImpl(const SolverConfig& c, const ArchOptions& o) : co
 }
 
 PositionNetImpl::Output NoChainNetImpl::forward(const torch::Tensor& markers, const torch::Tensor& visible) {
-  const auto B = markers.size(0), K = markers.size(1);
-  auto vis = visible.to(torch::kBool).unsqueeze(-1);
-  auto x_in = torch::where(vis, markers, torch::zeros_like(markers));
-  auto x = norm(run_blocks(blocks, marker_tokens(embed_in, embed_out, occluded_token, marker_id, x_in, vis)));
+  const auto B = markers.size(0);
+  const MarkerTokens t = marker_tokens(embed_in, embed_out, occluded_token, marker_id, markers, visible);
+  auto x = norm(run_blocks(blocks, t.tokens));
   auto j = joint_fc2(torch::gelu(joint_fc1(x.reshape({B, -1})), "tanh")).reshape({B, -1, 3});
   auto m = marker_head(x);
-  if (config.marker_residual) m = m + x_in;
-  (void)K;
+  if (config.marker_residual) m = m + t.x_in;
   return {m, j};
 }
 
@@ -138,11 +114,8 @@ PositionNetImpl::Output NoChainNetImpl::forward(const torch::Tensor& markers, co
 
 CoupledNetImpl::CoupledNetImpl(const SolverConfig& c) : config(c) {
   c.validate();
-  const int W = c.width, K = c.num_markers(), J = c.num_joints();
-  embed_in = register_module("embed_in", nn::Linear(3, W));
-  embed_out = register_module("embed_out", nn::Linear(W, W));
-  marker_id = register_parameter("marker_id", torch::randn({K, W}) * 0.02);
-  occluded_token = register_parameter("occluded_token", torch::randn({W}) * 0.02);
+  const int W = c.width, J = c.num_joints();
+  register_marker_tokens(*this, c, embed_in, embed_out, marker_id, occluded_token);
   joint_query = register_parameter("joint_query", torch::randn({J, W}) * 0.02);
   blocks = register_module("blocks", make_blocks(c, c.depth + c.rot_depth));
   norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({W})));
@@ -154,12 +127,10 @@ CoupledNetImpl::CoupledNetImpl(const SolverConfig& c) : config(c) {
 CoupledNetImpl::Output CoupledNetImpl::forward(const torch::Tensor& markers, const torch::Tensor& visible) {
   const auto B = markers.size(0), K = markers.size(1);
   const auto J = joint_query.size(0), W = joint_query.size(1);
-  auto vis = visible.to(torch::kBool).unsqueeze(-1);
-  auto x_in = torch::where(vis, markers, torch::zeros_like(markers));
-  auto tok = marker_tokens(embed_in, embed_out, occluded_token, marker_id, x_in, vis);
-  auto x = norm(run_blocks(blocks, torch::cat({tok, joint_query.unsqueeze(0).expand({B, J, W})}, 1)));
+  const MarkerTokens t = marker_tokens(embed_in, embed_out, occluded_token, marker_id, markers, visible);
+  auto x = norm(run_blocks(blocks, torch::cat({t.tokens, joint_query.unsqueeze(0).expand({B, J, W})}, 1)));
   auto m = marker_head(x.slice(1, 0, K));
-  if (config.marker_residual) m = m + x_in;
+  if (config.marker_residual) m = m + t.x_in;
   auto jt = x.slice(1, K, K + J);
   return {m, joint_head(jt), rot_head(jt)};
 }
@@ -190,7 +161,7 @@ void ArchNets::train(bool on) {
 
 ArchNets::Output ArchNets::forward(const torch::Tensor& centred, const torch::Tensor& visible) {
   Output o;
-  if (arch == "denoiser") {
+  if (arch == "denoiser" || arch == "neighbour-fill") {
     auto d = denoiser->forward(centred, visible);
     o.markers = d.markers;
     o.joints = d.joints;
@@ -219,7 +190,7 @@ ArchNets make_arch_nets(const std::string& arch, const SolverConfig& config, con
   n.arch = arch;
   n.config = config;
   n.options = options;
-  if (arch == "denoiser") {
+  if (arch == "denoiser" || arch == "neighbour-fill") {
     n.denoiser = DenoiserNet(config, options);
   } else if (arch == "no-chain") {
     n.no_chain = NoChainNet(config, options);
@@ -309,12 +280,7 @@ void solve_frames(ArchNets& nets, const Vec3f* markers, const std::uint8_t* visi
 
 NpzArchive export_arch_weights(const ArchNets& nets) {
   NpzArchive a;
-  for (auto& [prefix, m] : nets.modules())
-    for (const auto& p : m->named_parameters(true)) {
-      auto t = p.value().detach().to(torch::kCPU, torch::kFloat).contiguous();
-      std::vector<size_t> shape(t.sizes().begin(), t.sizes().end());
-      a[prefix + p.key()] = NpyArray::from_floats(shape, t.data_ptr<float>());
-    }
+  for (auto& [prefix, m] : nets.modules()) add_module_weights(a, prefix, *m);
   return a;
 }
 
@@ -339,18 +305,7 @@ ArchNets load_arch_model(const std::filesystem::path& dir, ModelCard* card_out) 
     throw Error::in_file(card_file, e.what());
   }
   auto nets = make_arch_nets(arch, files.card.config, opts);
-  torch::NoGradGuard ng;
-  for (auto& [prefix, m] : nets.modules())
-    for (auto& p : m->named_parameters(true)) {
-      auto it = files.weights.find(prefix + p.key());
-      if (it == files.weights.end()) throw Error::in_file(npz, "missing parameter '" + prefix + p.key() + "'");
-      std::vector<int64_t> shape(it->second.shape.begin(), it->second.shape.end());
-      auto v = it->second.to_floats();
-      auto t = torch::from_blob(v.data(), shape, torch::kFloat).clone();
-      if (t.sizes() != p.value().sizes())
-        throw Error::in_file(npz, "parameter '" + prefix + p.key() + "' has the wrong shape");
-      p.value().copy_(t);
-    }
+  for (auto& [prefix, m] : nets.modules()) load_module_weights(files.weights, prefix, *m, npz);
   nets.train(false);
   if (card_out) *card_out = files.card;
   return nets;

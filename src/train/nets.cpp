@@ -38,28 +38,65 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
   return y + fc2(torch::gelu(fc1(norm2(y)), "tanh"));
 }
 
-namespace {
 nn::ModuleList make_blocks(const SolverConfig& c, int depth) {
   nn::ModuleList list;
   for (int i = 0; i < depth; ++i) list->push_back(Block(c.width, c.heads, c.mlp_ratio * c.width));
   return list;
 }
-torch::Tensor embed(nn::Linear& a, nn::Linear& b, const torch::Tensor& x) {
+torch::Tensor embed_points(nn::Linear& a, nn::Linear& b, const torch::Tensor& x) {
   return b(torch::gelu(a(x), "tanh"));
 }
 torch::Tensor run_blocks(nn::ModuleList& blocks, torch::Tensor x) {
   for (const auto& m : *blocks) x = m->as<BlockImpl>()->forward(x);
   return x;
 }
-}  // namespace
+
+void register_marker_tokens(nn::Module& m, const SolverConfig& c, nn::Linear& embed_in, nn::Linear& embed_out,
+                            torch::Tensor& marker_id, torch::Tensor& occluded_token) {
+  const int W = c.width, K = c.num_markers();
+  embed_in = m.register_module("embed_in", nn::Linear(3, W));
+  embed_out = m.register_module("embed_out", nn::Linear(W, W));
+  marker_id = m.register_parameter("marker_id", torch::randn({K, W}) * 0.02);
+  occluded_token = m.register_parameter("occluded_token", torch::randn({W}) * 0.02);
+}
+
+MarkerTokens marker_tokens(nn::Linear& embed_in, nn::Linear& embed_out, const torch::Tensor& occluded_token,
+                           const torch::Tensor& marker_id, const torch::Tensor& markers, const torch::Tensor& visible) {
+  const auto B = markers.size(0), K = markers.size(1), W = marker_id.size(1);
+  auto vis = visible.to(torch::kBool).unsqueeze(-1);  // [B,K,1]
+  MarkerTokens t;
+  t.x_in = torch::where(vis, markers, torch::zeros_like(markers));
+  auto pos = embed_points(embed_in, embed_out, t.x_in);  // [B,K,W]
+  t.tokens = torch::where(vis, pos, occluded_token.view({1, 1, W}).expand({B, K, W})) + marker_id;
+  return t;
+}
+
+void add_module_weights(NpzArchive& a, const std::string& prefix, const nn::Module& m) {
+  for (const auto& p : m.named_parameters(true)) {
+    auto t = p.value().detach().to(torch::kCPU, torch::kFloat).contiguous();
+    std::vector<size_t> shape(t.sizes().begin(), t.sizes().end());
+    a[prefix + p.key()] = NpyArray::from_floats(shape, t.data_ptr<float>());
+  }
+}
+
+void load_module_weights(const NpzArchive& a, const std::string& prefix, nn::Module& m, const std::string& npz) {
+  torch::NoGradGuard ng;
+  for (auto& p : m.named_parameters(true)) {
+    auto it = a.find(prefix + p.key());
+    if (it == a.end()) throw Error::in_file(npz, "missing parameter '" + prefix + p.key() + "'");
+    std::vector<int64_t> shape(it->second.shape.begin(), it->second.shape.end());
+    auto v = it->second.to_floats();
+    auto t = torch::from_blob(v.data(), shape, torch::kFloat).clone();
+    if (t.sizes() != p.value().sizes())
+      throw Error::in_file(npz, "parameter '" + prefix + p.key() + "' has the wrong shape");
+    p.value().copy_(t);
+  }
+}
 
 PositionNetImpl::PositionNetImpl(const SolverConfig& c) : config(c) {
   c.validate();
-  const int W = c.width, K = c.num_markers(), J = c.num_joints();
-  embed_in = register_module("embed_in", nn::Linear(3, W));
-  embed_out = register_module("embed_out", nn::Linear(W, W));
-  marker_id = register_parameter("marker_id", torch::randn({K, W}) * 0.02);
-  occluded_token = register_parameter("occluded_token", torch::randn({W}) * 0.02);
+  const int W = c.width, J = c.num_joints();
+  register_marker_tokens(*this, c, embed_in, embed_out, marker_id, occluded_token);
   joint_query = register_parameter("joint_query", torch::randn({J, W}) * 0.02);
   blocks = register_module("blocks", make_blocks(c, c.depth));
   norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({W})));
@@ -71,14 +108,11 @@ PositionNetImpl::Output PositionNetImpl::forward(const torch::Tensor& markers,
                                                  const torch::Tensor& visible) {
   const auto B = markers.size(0), K = markers.size(1);
   const auto J = joint_query.size(0), W = joint_query.size(1);
-  auto vis = visible.to(torch::kBool).unsqueeze(-1);  // [B,K,1]
-  auto x_in = torch::where(vis, markers, torch::zeros_like(markers));
-  auto pos = embed(embed_in, embed_out, x_in);        // [B,K,W]
-  auto tok = torch::where(vis, pos, occluded_token.view({1, 1, W}).expand({B, K, W})) + marker_id;
-  auto x = torch::cat({tok, joint_query.unsqueeze(0).expand({B, J, W})}, 1);
+  const MarkerTokens t = marker_tokens(embed_in, embed_out, occluded_token, marker_id, markers, visible);
+  auto x = torch::cat({t.tokens, joint_query.unsqueeze(0).expand({B, J, W})}, 1);
   x = norm(run_blocks(blocks, x));
   auto m = marker_head(x.slice(1, 0, K));
-  if (config.marker_residual) m = m + x_in;
+  if (config.marker_residual) m = m + t.x_in;
   return {m, joint_head(x.slice(1, K, K + J))};
 }
 
@@ -101,9 +135,9 @@ RotationNetImpl::RotationNetImpl(const SolverConfig& c) : config(c) {
 torch::Tensor RotationNetImpl::forward(const torch::Tensor& markers, const torch::Tensor& joints) {
   const auto B = markers.size(0), K = markers.size(1);
   const auto J = joint_query.size(0), W = joint_query.size(1);
-  auto mt = embed(marker_embed_in, marker_embed_out, markers) + marker_id;
+  auto mt = embed_points(marker_embed_in, marker_embed_out, markers) + marker_id;
   torch::Tensor jt = joint_query.unsqueeze(0).expand({B, J, W});
-  if (config.use_joint_tokens) jt = jt + embed(joint_embed_in, joint_embed_out, joints);
+  if (config.use_joint_tokens) jt = jt + embed_points(joint_embed_in, joint_embed_out, joints);
   auto x = norm(run_blocks(blocks, torch::cat({mt, jt}, 1)));
   return head(x.slice(1, K, K + J));
 }
@@ -274,15 +308,8 @@ SolveOutput solve(SolverNets& nets, const torch::Tensor& markers, const torch::T
 
 NpzArchive export_weights(const SolverNets& nets) {
   NpzArchive a;
-  auto add = [&](const std::string& prefix, const torch::nn::Module& m) {
-    for (const auto& p : m.named_parameters(true)) {
-      auto t = p.value().detach().to(torch::kCPU, torch::kFloat).contiguous();
-      std::vector<size_t> shape(t.sizes().begin(), t.sizes().end());
-      a[prefix + p.key()] = NpyArray::from_floats(shape, t.data_ptr<float>());
-    }
-  };
-  add("position.", *nets.position);
-  add("rotation.", *nets.rotation);
+  add_module_weights(a, "position.", *nets.position);
+  add_module_weights(a, "rotation.", *nets.rotation);
   return a;
 }
 
@@ -294,22 +321,9 @@ void save_model(const std::filesystem::path& dir, const SolverNets& nets, ModelC
 SolverNets load_model(const std::filesystem::path& dir, ModelCard* card_out) {
   auto files = read_model_files(dir);
   auto nets = make_nets(files.card.config);
-  torch::NoGradGuard ng;
-  auto load = [&](const std::string& prefix, torch::nn::Module& m) {
-    for (auto& p : m.named_parameters(true)) {
-      auto it = files.weights.find(prefix + p.key());
-      if (it == files.weights.end())
-        throw Error::in_file(model_weights_path(dir).string(), "missing parameter '" + prefix + p.key() + "'");
-      std::vector<int64_t> shape(it->second.shape.begin(), it->second.shape.end());
-      auto v = it->second.to_floats();
-      auto t = torch::from_blob(v.data(), shape, torch::kFloat).clone();
-      if (t.sizes() != p.value().sizes())
-        throw Error::in_file(model_weights_path(dir).string(), "parameter '" + prefix + p.key() + "' has the wrong shape");
-      p.value().copy_(t);
-    }
-  };
-  load("position.", *nets.position);
-  load("rotation.", *nets.rotation);
+  const std::string npz = model_weights_path(dir).string();
+  load_module_weights(files.weights, "position.", *nets.position, npz);
+  load_module_weights(files.weights, "rotation.", *nets.rotation, npz);
   if (card_out) *card_out = files.card;
   return nets;
 }

@@ -1,7 +1,10 @@
-// openmocap train: data in memory, occlusion-weighted batches with
-// augmentation (rotation about Z, translation, mirroring), AdamW with
-// warm-up + cosine decay, validation through the Eigen SolverModel every
-// epoch, CSV log, checkpoints with resume, model export (train/nets.hpp).
+// openmocap train: the one training loop of every architecture (data in
+// memory, occlusion-weighted batches with augmentation: rotation about Z,
+// translation, mirroring; AdamW with warm-up + cosine decay; validation
+// every epoch; CSV log; model export) and the solver's own strategy
+// (stages, checkpoints with resume, Eigen validation). The learned
+// baselines plug their networks in through train::ArchStrategy
+// (baseline_training.cpp).
 #include "openmocap/train/trainer.hpp"
 
 #include <fmt/format.h>
@@ -26,6 +29,7 @@
 #include "openmocap/train/baseline_training.hpp"
 #include "openmocap/train/evaluation.hpp"
 #include "openmocap/train/nets.hpp"
+#include "training_loop.hpp"
 
 namespace omc {
 
@@ -67,15 +71,145 @@ double lr_factor(std::int64_t step, double p, int warmup, double min_ratio) {
   return w * (min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + std::cos(M_PI * p)));
 }
 
-void atomic_torch_save_module(const torch::nn::Module& m, const fs::path& path) {
+void atomic_torch_save(const std::function<void(torch::serialize::OutputArchive&)>& save, const fs::path& path) {
   const fs::path tmp = path.string() + ".tmp";
   torch::serialize::OutputArchive a;
-  m.save(a);
+  save(a);
   a.save_to(tmp.string());
   fs::rename(tmp, path);
 }
 
+const char* kCkptPosition = "checkpoint_position.pt";
+const char* kCkptRotation = "checkpoint_rotation.pt";
+
+/// The solver (PositionNet -> Kabsch -> RotationNet) with its stages:
+/// "position" and "rotation" train one net (the other frozen), "both" one
+/// pass through both with the rotation net fed the detached, aligned
+/// position outputs.
+class SolverStrategy : public train::ArchStrategy {
+ public:
+  SolverStrategy(const TrainOptions& o, const train::DataSummary& d, const Json* state, const fs::path& state_path)
+      : o_(o) {
+    if (state) {
+      config_ = SolverConfig::from_json(state->at("architecture"), state_path.string());
+    } else if (!o.init.empty()) {
+      config_ = read_model_files(o.init).card.config;
+    } else {
+      config_ = train::fresh_config(o, d);
+    }
+    config_.validate();
+    if (o.stage == "rotation" && !state && o.init.empty())
+      throw Error("train: --stage rotation needs a trained position net: --init MODEL_DIR or --resume");
+    torch::manual_seed(o.seed);
+    nets_ = o.init.empty() || state ? train::make_nets(config_) : train::load_model(o.init);
+    if (state) {
+      torch::serialize::InputArchive a;
+      a.load_from((o.out / kCkptPosition).string());
+      nets_.position->load(a);
+      torch::serialize::InputArchive b;
+      b.load_from((o.out / kCkptRotation).string());
+      nets_.rotation->load(b);
+    }
+    train_pos_ = o.stage != "rotation";
+    train_rot_ = o.stage != "position";
+    for (auto& p : nets_.position->parameters()) p.set_requires_grad(train_pos_);
+  }
+  const SolverConfig& config() const override { return config_; }
+  std::vector<torch::nn::Module*> trainable() override {
+    std::vector<torch::nn::Module*> m;
+    if (train_pos_) m.push_back(nets_.position.ptr().get());
+    if (train_rot_) m.push_back(nets_.rotation.ptr().get());
+    return m;
+  }
+  void set_train(bool on) override {
+    nets_.train(on);
+    if (!train_pos_) nets_.position->eval();
+  }
+  train::StepLoss step(const train::StepBatch& b) override {
+    train::PositionNetImpl::Output pos;
+    train::StepLoss l;
+    l.total = torch::zeros({});
+    {
+      std::unique_ptr<torch::NoGradGuard> ng;
+      if (!train_pos_) ng = std::make_unique<torch::NoGradGuard>();
+      pos = nets_.position->forward(b.markers, b.visible);
+      if (train_pos_) {
+        auto dm = (pos.markers - b.gt_markers).norm(2, -1) * 100.0;  // cm
+        auto mean_w = [&](const torch::Tensor& w) { return (dm * w).sum() / w.sum().clamp_min(1.0); };
+        auto l_occ = mean_w(b.w_occ), l_sh = mean_w(b.w_shift), l_cl = mean_w(b.w_clean);
+        auto l_j = (pos.joints - b.gt_joints).norm(2, -1).mean() * 100.0;
+        l.total = l.total + l_occ + l_sh + 2.0 * l_j + o_.w_vis * l_cl;
+        l.m_occ = l_occ.item<double>();
+        l.m_shift = l_sh.item<double>();
+        l.m_clean = l_cl.item<double>();
+        l.joints = l_j.item<double>();
+      }
+    }
+    if (train_rot_) {
+      auto pm = pos.markers.detach(), pj = pos.joints.detach();
+      auto al = train::align_batch(pm, config_);
+      auto six = nets_.rotation->forward(train::apply_alignment(al, pm), train::apply_alignment(al, pj));
+      auto lr_deg = train::rotation_loss(six, train::rotations_to_aligned(al, b.gt_rotations)) * (180.0 / M_PI);
+      l.total = l.total + o_.w_rot * lr_deg;
+      l.rot_deg = lr_deg.item<double>();
+    }
+    return l;
+  }
+  BatchSolver validation_solver(const ModelCard& card) override {
+    ModelCard c = card;
+    c.config = nets_.config;
+    auto model = std::make_shared<SolverModel>(SolverModel::from_weights(c, train::export_weights(nets_)));
+    auto ws = std::make_shared<SolverModel::Workspace>();
+    return [model, ws](const Vec3f* m, const std::uint8_t* v, int n, std::vector<SolverModel::Output>& out) {
+      model->solve_batch(m, v, n, out, *ws);
+    };
+  }
+  void save_model(const fs::path& dir, const ModelCard& card) const override { train::save_model(dir, nets_, card); }
+  Json card_extra() const override {
+    return Json{{"arch", "openmocap"},
+                {"stage", o_.stage},
+                {"loss", Json{{"position", "L_Mocc + L_Mshift + 2 L_J + w_vis L_Mvis (cm)"},
+                              {"w_vis", o_.w_vis},
+                              {"rotation", "mean geodesic angle (deg) of the Gram-Schmidt 6D output"},
+                              {"w_rot", o_.w_rot}}}};
+  }
+  std::string label() const override { return "stage " + o_.stage; }
+  bool resumable() const override { return true; }
+  void save_checkpoint(const fs::path& out) const override {
+    atomic_torch_save([&](torch::serialize::OutputArchive& a) { nets_.position->save(a); }, out / kCkptPosition);
+    atomic_torch_save([&](torch::serialize::OutputArchive& a) { nets_.rotation->save(a); }, out / kCkptRotation);
+  }
+  std::vector<torch::Tensor> all_parameters() const override { return nets_.parameters(); }
+
+ private:
+  const TrainOptions& o_;
+  SolverConfig config_;
+  train::SolverNets nets_;
+  bool train_pos_ = true, train_rot_ = true;
+};
+
 }  // namespace
+
+namespace train {
+
+SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d) {
+  SolverConfig config;
+  config.width = o.width;
+  config.depth = o.depth;
+  config.heads = o.heads;
+  config.rot_depth = o.rot_depth;
+  config.mlp_ratio = o.mlp_ratio;
+  config.use_joint_tokens = o.use_joint_tokens;
+  MarkerLayout layout = MarkerLayout::builtin(d.layout_name);
+  if (layout.names() != d.marker_names)
+    throw Error("train: the shards' marker names are not those of layout " + d.layout_name);
+  config.set_layout(layout, d.mean_rest_markers);
+  config.joint_names = d.joint_names;
+  config.parents = d.parents;
+  return config;
+}
+
+}  // namespace train
 
 std::string TrainSummary::text() const {
   auto v = [](const Json& j, const char* k) {
@@ -94,17 +228,17 @@ TrainSummary run_training(const TrainOptions& o) {
   using clock = std::chrono::steady_clock;
   const auto t_start = clock::now();
   train::check_arch(o.arch, "train");
-  if (o.arch != "openmocap") return run_baseline_training(o);
+  const bool solver = o.arch == "openmocap";
   if (o.data.empty()) throw Error("train: no --data folder");
   if (o.out.empty()) throw Error("train: no --out folder");
-  if (o.stage != "position" && o.stage != "rotation" && o.stage != "both")
+  if (solver && o.stage != "position" && o.stage != "rotation" && o.stage != "both")
     throw Error("train: --stage must be position, rotation or both, not '" + o.stage + "'");
+  if (!solver) train::check_baseline_options(o);
   if (o.epochs <= 0 && o.time_budget_min <= 0) throw Error("train: give --epochs or --time-budget (or both)");
   if (o.batch <= 0 || o.epoch_steps <= 0) throw Error("train: --batch and --epoch-steps must be positive");
   if (o.threads > 0) torch::set_num_threads(o.threads);
   fs::create_directories(o.out);
-  const fs::path ckpt_pos = o.out / "checkpoint_position.pt", ckpt_rot = o.out / "checkpoint_rotation.pt",
-                 ckpt_opt = o.out / "checkpoint_optimizer.pt", state_path = o.out / "state.json",
+  const fs::path ckpt_opt = o.out / "checkpoint_optimizer.pt", state_path = o.out / "state.json",
                  csv_path = o.out / "log.csv", model_dir = o.out / "model", best_dir = o.out / "best";
   auto say = [&](const std::string& s) {
     std::fputs(s.c_str(), stderr);
@@ -113,9 +247,7 @@ TrainSummary run_training(const TrainOptions& o) {
 
   // ---- data -----------------------------------------------------------------
   std::vector<std::unique_ptr<ShardReader>> readers;
-  std::vector<std::string> marker_names, joint_names;
-  std::vector<int> parents;
-  std::string layout_name;
+  train::DataSummary ds;
   Json data_card = Json::object();
   Json folders = Json::array();
   std::vector<TrainShard> train;
@@ -126,23 +258,28 @@ TrainSummary run_training(const TrainOptions& o) {
   ValSet val;
   int missing_shards = 0;
   auto check_names = [&](const Shard& s, const std::string& name) {
-    if (marker_names.empty()) {
-      marker_names = s.marker_names;
-      joint_names = s.joint_names;
-      parents.assign(s.parents.begin(), s.parents.end());
+    if (ds.marker_names.empty()) {
+      ds.marker_names = s.marker_names;
+      ds.joint_names = s.joint_names;
+      ds.parents.assign(s.parents.begin(), s.parents.end());
       return;
     }
-    if (s.marker_names != marker_names)
+    if (s.marker_names != ds.marker_names)
       throw Error::in_file(name, "marker names differ from the first shard's (one layout per training run)");
-    if (s.joint_names != joint_names || std::vector<int>(s.parents.begin(), s.parents.end()) != parents)
+    if (s.joint_names != ds.joint_names || std::vector<int>(s.parents.begin(), s.parents.end()) != ds.parents)
       throw Error::in_file(name, "skeleton (joint names or parents) differs from the first shard's");
+  };
+  auto transform = [&](Shard& s, const std::string& name) {
+    if (!o.shard_transform) return;
+    o.shard_transform(s, name);
+    s.check(name);
   };
   for (const auto& d : o.data) {
     readers.push_back(std::make_unique<ShardReader>(d));
     const auto& r = *readers.back();
     const Json settings = r.manifest().value("settings", Json::object());
     const std::string lay = settings.value("layout_name", settings.value("layout", std::string("cmu41")));
-    if (layout_name.empty()) layout_name = settings.value("layout", lay);
+    if (ds.layout_name.empty()) ds.layout_name = settings.value("layout", lay);
     int n_train = 0, n_val = 0;
     std::int64_t f_train = 0;
     for (int i : r.split("train")) {
@@ -168,6 +305,7 @@ TrainSummary run_training(const TrainOptions& o) {
       ++rest_count;
       if (o.max_train_frames > 0 && train_frames + s.frames > o.max_train_frames) continue;
       sampler.add(s);
+      transform(s, name);
       TrainShard t;
       t.F = s.frames;
       t.M1 = std::move(s.M1);
@@ -187,6 +325,7 @@ TrainSummary run_training(const TrainOptions& o) {
       Shard s = r.load(i);
       check_names(s, name);
       if (s.frames == 0) continue;
+      transform(s, name);
       val.total += s.frames;
       val.shards.push_back(std::move(s));
       ++n_val;
@@ -203,7 +342,9 @@ TrainSummary run_training(const TrainOptions& o) {
                            {"corruption", settings.value("corruption", Json::object())}});
   }
   if (train.empty()) throw Error("train: no train-split shard found in the --data folders");
-  const int K = static_cast<int>(marker_names.size()), J = static_cast<int>(joint_names.size());
+  const int K = static_cast<int>(ds.marker_names.size()), J = static_cast<int>(ds.joint_names.size());
+  ds.mean_rest_markers.resize(K);
+  for (int k = 0; k < K; ++k) ds.mean_rest_markers[k] = rest_marker_sum[k] / rest_count;
 
   // Fixed validation subset: evenly spaced frames, spread over the val shards.
   if (!val.shards.empty()) {
@@ -218,57 +359,24 @@ TrainSummary run_training(const TrainOptions& o) {
   std::int64_t val_used = 0;
   for (const auto& f : val.frames) val_used += static_cast<std::int64_t>(f.size());
 
-  // ---- configuration and networks ----------------------------------------------
-  SolverConfig config;
-  ModelCard init_card;
+  // ---- networks (the architecture's strategy) -----------------------------------
   Json state = Json::object();
-  const bool resuming = o.resume && fs::exists(state_path) && fs::exists(ckpt_pos);
+  const bool resuming = solver && o.resume && fs::exists(state_path) && fs::exists(o.out / kCkptPosition);
   if (o.resume && !resuming) say(fmt::format("train: nothing to resume in {} (starting fresh)\n", o.out.string()));
-  if (resuming) {
-    state = load_json(state_path);
-    config = SolverConfig::from_json(state.at("architecture"), state_path.string());
-  } else if (!o.init.empty()) {
-    auto files = read_model_files(o.init);
-    config = files.card.config;
-    init_card = files.card;
-  } else {
-    config.width = o.width;
-    config.depth = o.depth;
-    config.heads = o.heads;
-    config.rot_depth = o.rot_depth;
-    config.mlp_ratio = o.mlp_ratio;
-    config.use_joint_tokens = o.use_joint_tokens;
-    MarkerLayout layout = MarkerLayout::builtin(layout_name);
-    if (layout.names() != marker_names)
-      throw Error("train: the shards' marker names are not those of layout " + layout_name);
-    std::vector<Vec3> rest(K);
-    for (int k = 0; k < K; ++k) rest[k] = rest_marker_sum[k] / rest_count;
-    config.set_layout(layout, rest);
-    config.joint_names = joint_names;
-    config.parents = parents;
-  }
-  config.validate();
-  if (config.marker_names != marker_names || config.joint_names != joint_names)
+  if (resuming) state = load_json(state_path);
+  std::unique_ptr<train::ArchStrategy> arch =
+      solver ? std::make_unique<SolverStrategy>(o, ds, resuming ? &state : nullptr, state_path)
+             : train::make_baseline_strategy(o, ds);
+  const SolverConfig& config = arch->config();
+  if (config.marker_names != ds.marker_names || config.joint_names != ds.joint_names)
     throw Error("train: the data's markers or joints differ from the model being trained/resumed");
-  if (o.stage == "rotation" && !resuming && o.init.empty())
-    throw Error("train: --stage rotation needs a trained position net: --init MODEL_DIR or --resume");
-
-  torch::manual_seed(o.seed);
-  train::SolverNets nets = o.init.empty() || resuming ? train::make_nets(config) : train::load_model(o.init);
-  if (resuming) {
-    torch::serialize::InputArchive a;
-    a.load_from(ckpt_pos.string());
-    nets.position->load(a);
-    torch::serialize::InputArchive b;
-    b.load_from(ckpt_rot.string());
-    nets.rotation->load(b);
-  }
   // Mean rest joints of the training bodies (the BVH skeleton of `solve`).
   Json rest_joints = Json::array();
+  Json init_extra = o.init.empty() ? Json::object() : load_json(model_card_path(o.init)).value("extra", Json::object());
   if (resuming && state.contains("rest_joints")) {
     rest_joints = state["rest_joints"];
-  } else if (!o.init.empty() && init_card.extra.contains("rest_joints")) {
-    rest_joints = init_card.extra["rest_joints"];
+  } else if (init_extra.is_object() && init_extra.contains("rest_joints")) {
+    rest_joints = init_extra["rest_joints"];
   } else {
     for (int j = 0; j < J; ++j) {
       Vec3 p = rest_joint_sum[j] / rest_count;
@@ -276,17 +384,14 @@ TrainSummary run_training(const TrainOptions& o) {
     }
   }
 
-  const bool train_pos = o.stage != "rotation", train_rot = o.stage != "position";
   std::vector<torch::Tensor> decay, no_decay;
-  auto collect = [&](torch::nn::Module& m) {
-    for (auto& p : m.named_parameters(true)) {
+  for (torch::nn::Module* m : arch->trainable())
+    for (auto& p : m->named_parameters(true)) {
       const bool is_matrix = p.value().dim() == 2 && p.key().find("weight") != std::string::npos;
       (is_matrix ? decay : no_decay).push_back(p.value());
     }
-  };
-  if (train_pos) collect(*nets.position);
-  if (train_rot) collect(*nets.rotation);
-  for (auto& p : nets.position->parameters()) p.set_requires_grad(train_pos);
+  std::vector<torch::Tensor> trainable = decay;
+  trainable.insert(trainable.end(), no_decay.begin(), no_decay.end());
   std::vector<torch::optim::OptimizerParamGroup> groups;
   groups.emplace_back(decay, std::make_unique<torch::optim::AdamWOptions>(
                                  torch::optim::AdamWOptions(o.lr).weight_decay(o.weight_decay)));
@@ -328,19 +433,19 @@ TrainSummary run_training(const TrainOptions& o) {
   std::vector<int> mirror_k(K), mirror_j(J);
   bool can_mirror = o.mirror;
   {
-    MarkerLayout layout = MarkerLayout::builtin(config.layout.empty() ? layout_name : config.layout);
+    MarkerLayout layout = MarkerLayout::builtin(config.layout.empty() ? ds.layout_name : config.layout);
     for (int k = 0; k < K; ++k) {
       const int m = layout.mirror_index(k);
       mirror_k[k] = m;
       if (m < 0 || m >= K) can_mirror = false;
     }
     for (int j = 0; j < J; ++j) {
-      auto it = std::find(joint_names.begin(), joint_names.end(), mirror_joint_name(joint_names[j]));
-      if (it == joint_names.end()) {
+      auto it = std::find(ds.joint_names.begin(), ds.joint_names.end(), mirror_joint_name(ds.joint_names[j]));
+      if (it == ds.joint_names.end()) {
         can_mirror = false;
         mirror_j[j] = j;
       } else {
-        mirror_j[j] = static_cast<int>(it - joint_names.begin());
+        mirror_j[j] = static_cast<int>(it - ds.joint_names.begin());
       }
     }
     if (o.mirror && !can_mirror) say("train: layout or skeleton has no complete left/right map: no mirroring\n");
@@ -357,14 +462,17 @@ TrainSummary run_training(const TrainOptions& o) {
   data_card["augmentation"] = Json{{"rotate_z", o.augment},
                                    {"translate_xy_m", o.augment ? o.translate_m : 0.0},
                                    {"mirror_p", can_mirror ? 0.5 : 0.0}};
+  if (!o.shard_transform_info.is_null()) data_card["shard_transform"] = o.shard_transform_info;
   const bool new_csv = !(resuming && fs::exists(csv_path));
   std::ofstream csv(csv_path, new_csv ? std::ios::trunc : std::ios::app);
   if (!csv) throw Error::in_file(csv_path.string(), "cannot write the training log");
   if (new_csv) csv << kCsvHeader;
-  say(fmt::format("train: stage {}, {} train shards ({} frames), {} val shards ({} frames per validation), "
-                  "K {} J {}, width {} depth {} rot_depth {} heads {}{}; data loaded in {:.1f} s\n",
-                  o.stage, train.size(), train_frames, val.shards.size(), val_used, K, J, config.width,
-                  config.depth, config.rot_depth, config.heads,
+  std::int64_t parameters = 0;
+  for (const auto& p : arch->all_parameters()) parameters += p.numel();
+  say(fmt::format("train: {}, {} parameters, {} train shards ({} frames), {} val shards ({} frames per "
+                  "validation), K {} J {}, width {} depth {} rot_depth {} heads {}{}; data loaded in {:.1f} s\n",
+                  arch->label(), parameters, train.size(), train_frames, val.shards.size(), val_used, K, J,
+                  config.width, config.depth, config.rot_depth, config.heads,
                   resuming ? fmt::format(", resumed at step {}", step) : std::string(),
                   std::chrono::duration<double>(clock::now() - t_start).count()));
 
@@ -374,27 +482,24 @@ TrainSummary run_training(const TrainOptions& o) {
     card.command = o.command;
     card.training_time_s = seconds;
     card.metrics = Json{{"val", last_val}, {"best_val", best_val}};
-    card.extra = Json{{"arch", "openmocap"},
-                      {"stage", o.stage},
-                      {"steps", step},
-                      {"samples", samples},
-                      {"epochs", epoch},
-                      {"epoch_steps", o.epoch_steps},
-                      {"batch", o.batch},
-                      {"optimizer", Json{{"name", "AdamW"},
-                                         {"lr", o.lr},
-                                         {"weight_decay", o.weight_decay},
-                                         {"warmup_steps", o.warmup_steps},
-                                         {"schedule", total_steps > 0 ? "cosine over steps" : "cosine over time budget"},
-                                         {"min_lr_ratio", o.min_lr_ratio},
-                                         {"grad_clip", o.grad_clip}}},
-                      {"loss", Json{{"position", "L_Mocc + L_Mshift + 2 L_J + w_vis L_Mvis (cm)"},
-                                    {"w_vis", o.w_vis},
-                                    {"rotation", "mean geodesic angle (deg) of the Gram-Schmidt 6D output"},
-                                    {"w_rot", o.w_rot}}},
-                      {"seed", o.seed},
-                      {"torch_threads", torch::get_num_threads()},
-                      {"rest_joints", rest_joints}};
+    card.extra = arch->card_extra();
+    card.extra.update(Json{{"steps", step},
+                           {"samples", samples},
+                           {"epochs", epoch},
+                           {"epoch_steps", o.epoch_steps},
+                           {"batch", o.batch},
+                           {"parameters", parameters},
+                           {"optimizer", Json{{"name", "AdamW"},
+                                              {"lr", o.lr},
+                                              {"weight_decay", o.weight_decay},
+                                              {"warmup_steps", o.warmup_steps},
+                                              {"schedule", total_steps > 0 ? "cosine over steps" : "cosine over time budget"},
+                                              {"min_lr_ratio", o.min_lr_ratio},
+                                              {"grad_clip", o.grad_clip}}},
+                           {"seed", o.seed},
+                           {"torch_threads", torch::get_num_threads()},
+                           {"rest_joints", rest_joints}});
+    if (!o.shard_transform_info.is_null()) card.extra["shard_transform"] = o.shard_transform_info;
     return card;
   };
 
@@ -474,13 +579,13 @@ TrainSummary run_training(const TrainOptions& o) {
   auto validate = [&]() -> Json {
     if (val.shards.empty()) return Json::object();
     torch::NoGradGuard ng;
-    ModelCard card = make_card(0);
-    card.config = nets.config;
-    SolverModel model = SolverModel::from_weights(card, train::export_weights(nets));
+    arch->set_train(false);
+    const BatchSolver solve = arch->validation_solver(make_card(0));
     MetricsAccumulator acc(config.parents);
     std::int64_t skipped = 0;
     for (size_t i = 0; i < val.shards.size(); ++i)
-      evaluate_shard_frames(model, val.shards[i], val.frames[i], acc, nullptr, &skipped, 256);
+      evaluate_shard_frames(solve, val.shards[i], val.frames[i], acc, nullptr, &skipped, 256);
+    arch->set_train(true);
     Json j = acc.result().to_json();
     j["skipped_frames"] = skipped;
     return j;
@@ -492,20 +597,18 @@ TrainSummary run_training(const TrainOptions& o) {
   auto old_term = std::signal(SIGTERM, on_stop_signal);
   const double budget_s = o.time_budget_min > 0 ? o.time_budget_min * 60.0 : 0.0;
   ProgressOptions po;
-  po.label = "train " + o.stage;
+  po.label = "train " + (solver ? o.stage : o.arch);
   po.unit = total_steps > 0 ? "steps" : "s";
   po.force = false;
   std::unique_ptr<ProgressBar> bar;
   std::int64_t bar_total = total_steps > 0 ? total_steps - step : static_cast<std::int64_t>(budget_s);
   if (o.progress) bar = std::make_unique<ProgressBar>(bar_total, po);
-  const auto t_loop = clock::now();
   std::int64_t session_samples = 0;
   double session_train_s = 0;
   bool stopped_by_budget = false;
   auto session_elapsed = [&] { return std::chrono::duration<double>(clock::now() - t_start).count(); };
   double bar_s = 0;
-  nets.train(true);
-  if (!train_pos) nets.position->eval();
+  arch->set_train(true);
 
   while (true) {
     if (total_steps > 0 && step >= total_steps) break;
@@ -530,51 +633,20 @@ TrainSummary run_training(const TrainOptions& o) {
       for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr_now);
 
       fill_batch();
-      auto tin = torch::from_blob(in_m.data(), {B, K, 3}, torch::kFloat);
-      auto tvis = torch::from_blob(vis_f.data(), {B, K}, torch::kFloat);
-      auto tgm = torch::from_blob(gt_m.data(), {B, K, 3}, torch::kFloat);
-      auto tgj = torch::from_blob(gt_j.data(), {B, J, 3}, torch::kFloat);
-      auto tocc = torch::from_blob(w_occ.data(), {B, K}, torch::kFloat);
-      auto tsh = torch::from_blob(w_shift.data(), {B, K}, torch::kFloat);
-      auto tcl = torch::from_blob(w_clean.data(), {B, K}, torch::kFloat);
-
-      train::PositionNetImpl::Output pos;
-      torch::Tensor loss = torch::zeros({});
-      double parts[6] = {0, 0, 0, 0, 0, 0};
-      {
-        std::unique_ptr<torch::NoGradGuard> ng;
-        if (!train_pos) ng = std::make_unique<torch::NoGradGuard>();
-        pos = nets.position->forward(tin, tvis);
-        if (train_pos) {
-          auto dm = (pos.markers - tgm).norm(2, -1) * 100.0;  // cm
-          auto mean_w = [&](const torch::Tensor& w) { return (dm * w).sum() / w.sum().clamp_min(1.0); };
-          auto l_occ = mean_w(tocc), l_sh = mean_w(tsh), l_cl = mean_w(tcl);
-          auto l_j = (pos.joints - tgj).norm(2, -1).mean() * 100.0;
-          auto lp = l_occ + l_sh + 2.0 * l_j + o.w_vis * l_cl;
-          loss = loss + lp;
-          parts[1] = l_occ.item<double>();
-          parts[2] = l_sh.item<double>();
-          parts[3] = l_cl.item<double>();
-          parts[4] = l_j.item<double>();
-        }
-      }
-      if (train_rot) {
-        auto pm = pos.markers.detach(), pj = pos.joints.detach();
-        auto al = train::align_batch(pm, config);
-        auto six = nets.rotation->forward(train::apply_alignment(al, pm), train::apply_alignment(al, pj));
-        auto tgr = torch::from_blob(gt_r.data(), {B, J, 3, 3}, torch::kFloat);
-        auto lr_deg = train::rotation_loss(six, train::rotations_to_aligned(al, tgr)) * (180.0 / M_PI);
-        loss = loss + o.w_rot * lr_deg;
-        parts[5] = lr_deg.item<double>();
-      }
-      parts[0] = loss.item<double>();
+      train::StepBatch batch;
+      batch.markers = torch::from_blob(in_m.data(), {B, K, 3}, torch::kFloat);
+      batch.visible = torch::from_blob(vis_f.data(), {B, K}, torch::kFloat);
+      batch.gt_markers = torch::from_blob(gt_m.data(), {B, K, 3}, torch::kFloat);
+      batch.gt_joints = torch::from_blob(gt_j.data(), {B, J, 3}, torch::kFloat);
+      batch.gt_rotations = torch::from_blob(gt_r.data(), {B, J, 3, 3}, torch::kFloat);
+      batch.w_occ = torch::from_blob(w_occ.data(), {B, K}, torch::kFloat);
+      batch.w_shift = torch::from_blob(w_shift.data(), {B, K}, torch::kFloat);
+      batch.w_clean = torch::from_blob(w_clean.data(), {B, K}, torch::kFloat);
+      const train::StepLoss l = arch->step(batch);
+      const double parts[6] = {l.total.item<double>(), l.m_occ, l.m_shift, l.m_clean, l.joints, l.rot_deg};
       opt.zero_grad();
-      loss.backward();
-      if (o.grad_clip > 0) {
-        std::vector<torch::Tensor> ps = decay;
-        ps.insert(ps.end(), no_decay.begin(), no_decay.end());
-        torch::nn::utils::clip_grad_norm_(ps, o.grad_clip);
-      }
+      l.total.backward();
+      if (o.grad_clip > 0) torch::nn::utils::clip_grad_norm_(trainable, o.grad_clip);
       opt.step();
       for (int k = 0; k < 6; ++k) sums[k] += parts[k];
       ++n_steps;
@@ -599,6 +671,7 @@ TrainSummary run_training(const TrainOptions& o) {
     ++epoch;
     last_val = validate();
     last_val["step"] = step;
+    last_val["train_loss"] = sums[0] / n_steps;
     const bool improved =
         !last_val.contains("jpe_cm") || !last_val["jpe_cm"].is_number() ? false
         : (!best_val.contains("jpe_cm") || !best_val["jpe_cm"].is_number() ||
@@ -618,30 +691,25 @@ TrainSummary run_training(const TrainOptions& o) {
                     sums[3] / n_steps, sums[4] / n_steps, sums[5] / n_steps,
                     csv_num(json_num(last_val, "jpe_cm")), csv_num(json_num(last_val, "joe_deg")),
                     csv_num(json_num(last_val, "marker_occluded_cm")), seconds / 60.0, fps));
-    // Checkpoint (atomic files), state, model exports.
-    atomic_torch_save_module(*nets.position, ckpt_pos);
-    atomic_torch_save_module(*nets.rotation, ckpt_rot);
-    {
-      const fs::path tmp = ckpt_opt.string() + ".tmp";
-      torch::serialize::OutputArchive a;
-      opt.save(a);
-      a.save_to(tmp.string());
-      fs::rename(tmp, ckpt_opt);
+    if (arch->resumable()) {
+      // Checkpoint (atomic files) and state.
+      arch->save_checkpoint(o.out);
+      atomic_torch_save([&](torch::serialize::OutputArchive& a) { opt.save(a); }, ckpt_opt);
+      state = Json{{"format", "openmocap-train-state"},
+                   {"stage", o.stage},
+                   {"step", step},
+                   {"samples", samples},
+                   {"seconds", seconds},
+                   {"epoch", epoch},
+                   {"val", last_val},
+                   {"best_val", best_val},
+                   {"architecture", config.to_json()},
+                   {"rest_joints", rest_joints},
+                   {"command", o.command}};
+      save_json(state_path, state);
     }
-    state = Json{{"format", "openmocap-train-state"},
-                 {"stage", o.stage},
-                 {"step", step},
-                 {"samples", samples},
-                 {"seconds", seconds},
-                 {"epoch", epoch},
-                 {"val", last_val},
-                 {"best_val", best_val},
-                 {"architecture", nets.config.to_json()},
-                 {"rest_joints", rest_joints},
-                 {"command", o.command}};
-    save_json(state_path, state);
-    train::save_model(model_dir, nets, make_card(seconds));
-    if (improved) train::save_model(best_dir, nets, make_card(seconds));
+    arch->save_model(model_dir, make_card(seconds));
+    if (improved) arch->save_model(best_dir, make_card(seconds));
   }
   if (bar) bar->finish();
   std::signal(SIGINT, old_int);
@@ -656,8 +724,7 @@ TrainSummary run_training(const TrainOptions& o) {
   sum.best_val = best_val;
   sum.model_dir = model_dir;
   sum.stopped_by_budget = stopped_by_budget;
-  if (!fs::exists(model_weights_path(model_dir))) train::save_model(model_dir, nets, make_card(sum.seconds));
-  (void)t_loop;
+  if (!fs::exists(model_weights_path(model_dir))) arch->save_model(model_dir, make_card(sum.seconds));
   return sum;
 }
 

@@ -4,16 +4,13 @@
 // trip, the card's arch and the refusal of an unknown one.
 #include <gtest/gtest.h>
 
-#include <random>
-
-#include "openmocap/core/assets.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/core/json.hpp"
-#include "openmocap/dataset/synth.hpp"
 #include "openmocap/train/baseline_nets.hpp"
 #include "openmocap/train/baseline_training.hpp"
 #include "test_data.hpp"
+#include "train_fixtures.hpp"
 
 namespace omc {
 namespace {
@@ -21,31 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using train::ArchNets;
 
-class TorchThreads : public ::testing::Environment {
- public:
-  void SetUp() override { torch::set_num_threads(1); }
-};
-const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new TorchThreads);
-
-SolverConfig small_config(int K = 10, int J = 6) {
-  SolverConfig c;
-  c.width = 16;
-  c.depth = 1;
-  c.heads = 2;
-  c.mlp_ratio = 2;
-  c.rot_depth = 1;
-  c.layout = "synthetic";
-  for (int k = 0; k < K; ++k) c.marker_names.push_back("M" + std::to_string(k));
-  for (int j = 0; j < J; ++j) {
-    c.joint_names.push_back("J" + std::to_string(j));
-    c.parents.push_back(j == 0 ? -1 : (j - 1) / 2);
-  }
-  c.reference_indices = {0, 1, 2, 3, 4, 5};
-  std::mt19937 rng(17);
-  std::normal_distribution<double> n(0, 0.3);
-  for (int k = 0; k < K; ++k) c.rest_markers.emplace_back(n(rng), n(rng), 0.8 * n(rng));
-  return c;
-}
+SolverConfig small_config(int K = 10, int J = 6) { return test::synthetic_config(K, J, 16, 1, 1, 2); }
 
 train::ArchOptions small_options() {
   train::ArchOptions o;
@@ -150,67 +123,16 @@ TEST(BaselineNets, OccludedValuesAreIgnoredAndTheMaskMatters) {
   }
 }
 
-// The trainer's fixture: three copies of the built-in walk (train / val /
-// test), procedural bodies, 30 frames.
-const fs::path& tiny_dataset() {
-  static const fs::path dir = [] {
-    const fs::path root = test::temp_dir("baseline_data");
-    std::vector<fs::path> motions;
-    for (const char* name : {"walk_a", "walk_b", "walk_c"}) {
-      fs::copy_file(assets_dir() / "motions" / "walk.bvh", root / (std::string(name) + ".bvh"));
-      motions.push_back(root / (std::string(name) + ".bvh"));
-    }
-    SynthOptions o;
-    o.motions = motions;
-    o.out = root / "data";
-    o.body = BodyKind::Procedural;
-    o.max_frames = 30;
-    o.shapes = 1;
-    o.seed = 3;
-    o.progress = false;
-    o.warn = [](const std::string&) {};
-    run_synth(o);
-    return o.out;
-  }();
-  return dir;
-}
+using test::csv_losses;
+using test::tiny_dataset;
 
 TrainOptions tiny_options(const fs::path& out, const std::string& arch) {
-  TrainOptions o;
-  o.arch = arch;
-  o.data = {tiny_dataset()};
-  o.out = out;
-  o.width = 16;
-  o.depth = 1;
-  o.rot_depth = 1;
-  o.heads = 2;
-  o.dense_width = 64;
-  o.dense_blocks = 2;
-  o.head_hidden = 32;
-  o.batch = 16;
-  o.epoch_steps = 8;
-  o.epochs = 3;
-  o.warmup_steps = 2;
-  o.lr = 2e-3;
-  o.val_frames = 10;
-  o.threads = 1;
-  o.progress = false;
-  o.seed = 7;
+  // Larger batches and more steps than the solver's fixture: every arch
+  // must lower its loss within them.
+  TrainOptions o = test::tiny_train_options(out, arch);
+  o.dense_width = 64, o.dense_blocks = 2, o.head_hidden = 32;
+  o.batch = 16, o.epoch_steps = 8, o.epochs = 3, o.lr = 2e-3;
   return o;
-}
-
-std::vector<double> csv_losses(const fs::path& p) {
-  std::vector<double> out;
-  const std::string text = read_file(p);
-  for (const auto lv : split_lines(text)) {
-    const std::string line(lv);
-    if (line.empty() || line.rfind("step", 0) == 0) continue;
-    // step,epoch,lr,samples,seconds,loss,...
-    size_t pos = 0;
-    for (int i = 0; i < 5; ++i) pos = line.find(',', pos) + 1;
-    out.push_back(std::stod(line.substr(pos)));
-  }
-  return out;
 }
 
 TEST(BaselineTraining, EveryArchLowersTheLossAndRecordsItsArch) {

@@ -10,36 +10,15 @@
 #include "openmocap/solver/solver_model.hpp"
 #include "openmocap/train/nets.hpp"
 #include "test_data.hpp"
+#include "train_fixtures.hpp"
 
 namespace omc {
 namespace {
 
 using train::SolverNets;
 
-struct TorchThreads : ::testing::Environment {
-  void SetUp() override { torch::set_num_threads(1); }  // robust when the cores are shared
-};
-const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new TorchThreads);
-
 SolverConfig small_config(int K, int J, int width, int depth, int rot_depth, bool joint_tokens = true) {
-  SolverConfig c;
-  c.width = width;
-  c.depth = depth;
-  c.heads = 4;
-  c.mlp_ratio = 2;
-  c.rot_depth = rot_depth;
-  c.use_joint_tokens = joint_tokens;
-  c.layout = "synthetic";
-  for (int k = 0; k < K; ++k) c.marker_names.push_back("M" + std::to_string(k));
-  for (int j = 0; j < J; ++j) {
-    c.joint_names.push_back("J" + std::to_string(j));
-    c.parents.push_back(j == 0 ? -1 : (j - 1) / 2);
-  }
-  c.reference_indices = {0, 1, 2, 3, 4, 5};
-  std::mt19937 rng(17);
-  std::normal_distribution<double> n(0, 0.3);
-  for (int k = 0; k < K; ++k) c.rest_markers.emplace_back(n(rng), n(rng), 0.8 * n(rng));
-  return c;
+  return test::synthetic_config(K, J, width, depth, rot_depth, 4, joint_tokens);
 }
 
 // Moves every parameter off its default (LayerNorm 1/0 included) so that a

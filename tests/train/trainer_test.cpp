@@ -7,75 +7,25 @@
 #include <cmath>
 #include <fstream>
 
-#include "openmocap/core/assets.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/core/json.hpp"
-#include "openmocap/dataset/synth.hpp"
 #include "openmocap/io/bvh.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
 #include "openmocap/solver/take_solve.hpp"
 #include "openmocap/train/evaluation.hpp"
 #include "openmocap/train/trainer.hpp"
 #include "test_data.hpp"
+#include "train_fixtures.hpp"
 
 namespace omc {
 namespace {
 
 namespace fs = std::filesystem;
 
-// Three takes (copies of the built-in walk under other names, so that the
-// manifest splits them into train / val / test), procedural bodies, 30 frames.
-const fs::path& tiny_dataset() {
-  static const fs::path dir = [] {
-    const fs::path root = test::temp_dir("trainer_data");
-    std::vector<fs::path> motions;
-    for (const char* name : {"walk_a", "walk_b", "walk_c"}) {
-      fs::copy_file(assets_dir() / "motions" / "walk.bvh", root / (std::string(name) + ".bvh"));
-      motions.push_back(root / (std::string(name) + ".bvh"));
-    }
-    SynthOptions o;
-    o.motions = motions;
-    o.out = root / "data";
-    o.body = BodyKind::Procedural;
-    o.max_frames = 30;
-    o.shapes = 1;
-    o.seed = 3;
-    o.progress = false;
-    o.warn = [](const std::string&) {};
-    run_synth(o);
-    return o.out;
-  }();
-  return dir;
-}
-
-TrainOptions tiny_options(const fs::path& out) {
-  TrainOptions o;
-  o.data = {tiny_dataset()};
-  o.out = out;
-  o.width = 16;
-  o.depth = 1;
-  o.rot_depth = 1;
-  o.heads = 2;
-  o.batch = 8;
-  o.epoch_steps = 3;
-  o.epochs = 2;
-  o.warmup_steps = 2;
-  o.val_frames = 10;
-  o.threads = 1;
-  o.progress = false;
-  o.seed = 7;
-  return o;
-}
-
-int csv_rows(const fs::path& p) {
-  std::ifstream in(p);
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line))
-    if (!line.empty()) ++n;
-  return n;
-}
+using test::csv_rows;
+using test::tiny_dataset;
+TrainOptions tiny_options(const fs::path& out) { return test::tiny_train_options(out); }
 
 TEST(Evaluation, OcclusionBuckets) {
   // More than half of the frames over 20 % -> the 20 % group.
@@ -234,7 +184,9 @@ TEST(TakeSolve, SolveShardWritesConsistentBvh) {
       const size_t i = static_cast<size_t>(f) * take.markers + k;
       const Json& v = j["input_markers"][f][k];
       ASSERT_EQ(v.is_null(), take.visible[i] == 0) << f << " " << k;
-      if (!v.is_null()) EXPECT_NEAR(v[0].get<double>(), take.positions[i].x(), 1e-5);
+      if (!v.is_null()) {
+        EXPECT_NEAR(v[0].get<double>(), take.positions[i].x(), 1e-5);
+      }
     }
   const NpzArchive z = solution_npz(m, take, s);
   EXPECT_EQ(z.at("J_R").shape, (std::vector<std::size_t>{30, 31, 3, 3}));

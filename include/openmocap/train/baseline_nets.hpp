@@ -15,6 +15,10 @@
 //   coupled   ablation 2 ("w/o decoupling"): one transformer (our position
 //             net's tokens, depth + rot_depth blocks) from the centred,
 //             unaligned markers to markers, joints and 6D world rotations.
+//   neighbour-fill  the learned stage of the LocalMoCap / RoMo family: the
+//             denoiser's network (same module and npz keys) on markers
+//             completed first by the rigid-body + temporal neighbour fill
+//             (baselines/neighbour_fill_net.hpp); no joint<->marker attention.
 //
 // npz keys: "<module>.<parameter path>" with modules "denoiser", "no_chain",
 // "rotation", "coupled".
@@ -30,7 +34,7 @@
 
 namespace omc::train {
 
-/// {"openmocap", "denoiser", "no-chain", "coupled"}.
+/// {"openmocap", "denoiser", "no-chain", "coupled", "neighbour-fill"}.
 const std::vector<std::string>& known_archs();
 /// Throws omc::Error("<where>: unknown architecture '...' (known: ...)").
 void check_arch(const std::string& arch, const std::string& where);
@@ -98,7 +102,7 @@ TORCH_MODULE(CoupledNet);
 
 /// One baseline architecture's networks.
 struct ArchNets {
-  std::string arch;  ///< denoiser | no-chain | coupled
+  std::string arch;  ///< denoiser | no-chain | coupled | neighbour-fill
   SolverConfig config;
   ArchOptions options;
   DenoiserNet denoiser{nullptr};

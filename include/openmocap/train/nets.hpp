@@ -36,6 +36,32 @@ struct BlockImpl : torch::nn::Module {
 };
 TORCH_MODULE(Block);
 
+// ---- building blocks shared by the solver and the baselines (baseline_nets.hpp) ----
+
+/// `depth` Blocks of config's width, heads and mlp_ratio.
+torch::nn::ModuleList make_blocks(const SolverConfig& config, int depth);
+torch::Tensor run_blocks(torch::nn::ModuleList& blocks, torch::Tensor x);
+/// b(gelu_tanh(a(x))): the two-layer point embedding of the token nets.
+torch::Tensor embed_points(torch::nn::Linear& a, torch::nn::Linear& b, const torch::Tensor& x);
+/// Registers the marker-token parameters on `m`, in this order (which fixes
+/// the random initialisation): embed_in Linear(3, W), embed_out Linear(W, W),
+/// marker_id [K, W] and occluded_token [W], both N(0, 0.02).
+void register_marker_tokens(torch::nn::Module& m, const SolverConfig& config, torch::nn::Linear& embed_in,
+                            torch::nn::Linear& embed_out, torch::Tensor& marker_id, torch::Tensor& occluded_token);
+struct MarkerTokens {
+  torch::Tensor x_in;    ///< [B, K, 3] the markers, 0 where not visible
+  torch::Tensor tokens;  ///< [B, K, W] embed(x_in) or occluded_token, + marker_id
+};
+MarkerTokens marker_tokens(torch::nn::Linear& embed_in, torch::nn::Linear& embed_out,
+                           const torch::Tensor& occluded_token, const torch::Tensor& marker_id,
+                           const torch::Tensor& markers, const torch::Tensor& visible);
+/// Every parameter of `m` into `a` as float32, keyed prefix + parameter path.
+void add_module_weights(NpzArchive& a, const std::string& prefix, const torch::nn::Module& m);
+/// The reverse; throws omc::Error naming `npz_file` and the key when one is
+/// missing or has the wrong shape.
+void load_module_weights(const NpzArchive& a, const std::string& prefix, torch::nn::Module& m,
+                         const std::string& npz_file);
+
 /// Position solver. Tokens: per marker embed(position) + marker_id[k], or
 /// occluded_token + marker_id[k] when the marker is not visible; then J
 /// joint_query tokens. Full self-attention over the K + J tokens (the

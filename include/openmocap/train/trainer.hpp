@@ -19,12 +19,19 @@
 // validation JPE as well as the last).
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "openmocap/core/json.hpp"
 
 namespace omc {
+
+struct Shard;
+
+/// A change to a shard's network input (M1, visible) made once at load time;
+/// `file` names the shard in errors. It must keep names and sizes.
+using ShardTransform = std::function<void(Shard& shard, const std::string& file)>;
 
 struct TrainOptions {
   std::vector<std::filesystem::path> data;  ///< dataset folders (manifest.json each)
@@ -35,11 +42,21 @@ struct TrainOptions {
   /// a position-stage model, or fine-tuning models/default).
   std::filesystem::path init;
 
-  /// openmocap (the solver) | denoiser | no-chain | coupled: the learned
-  /// baselines and ablations (train/baseline_nets.hpp), trained by
-  /// run_baseline_training with the same data, sampling, augmentation and
-  /// optimiser; recorded in the card as extra.arch.
+  /// openmocap (the solver) | denoiser | no-chain | coupled |
+  /// neighbour-fill: the learned baselines and ablations
+  /// (train/baseline_nets.hpp), trained by the same loop with the same data,
+  /// sampling, augmentation and optimiser; recorded in the card as
+  /// extra.arch.
   std::string arch = "openmocap";
+  /// Applied to every train and val shard after loading (train shards after
+  /// the occlusion sampler has read their visibility, so every architecture
+  /// samples the same frames). The module train cannot depend on baselines:
+  /// --arch neighbour-fill needs it set (baselines/neighbour_fill_net.hpp
+  /// makes it: the markers completed by neighbour_fill).
+  ShardTransform shard_transform;
+  /// What shard_transform does, stored in the card as extra.shard_transform
+  /// (neighbour-fill: the fill options and calibration, read back by eval).
+  Json shard_transform_info = Json();
   int dense_width = 512;    ///< denoiser: width of the residual dense blocks
   int dense_blocks = 4;     ///< denoiser: residual blocks
   bool dense_layer_norm = false;  ///< denoiser: LayerNorm in each block
