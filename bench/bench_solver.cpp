@@ -3,12 +3,16 @@
 // mlp 2, rot_depth 3; K = 41 markers, J = 31 joints), single frame and
 // batched, and the libtorch forward of the same nets for comparison.
 //   build/bin/bench_solver [--benchmark_filter=Eigen]
+// and the shipped model (BM_ShippedModel; --benchmark_filter=Shipped).
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+#include <memory>
 #include <random>
 
 #include "openmocap/solver/random_weights.hpp"
 #include "openmocap/solver/solver_model.hpp"
+#include "openmocap/solver/take_solve.hpp"
 #ifdef OPENMOCAP_HAVE_TORCH
 #include "openmocap/train/nets.hpp"
 #endif
@@ -83,6 +87,42 @@ void BM_EigenSolveBatch(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * B);
 }
 BENCHMARK(BM_EigenSolveBatch)->Arg(8)->Arg(64)->Arg(256)->Unit(benchmark::kMillisecond);
+
+// The shipped model (models/default, the product's architecture), one frame
+// and batches of 64 per call, on 1 and 2 threads (each thread its own
+// workspace, the same model): issue 4's targets are p99 <= 4 ms a frame on
+// one thread and >= 2,000 frames/s batched on 2 cores. items/s is frames/s
+// over wall time (UseRealTime), summed over the threads.
+const SolverModel* shipped_model() {
+  static const std::unique_ptr<SolverModel> m = []() -> std::unique_ptr<SolverModel> {
+    const auto dir = default_model_dir();
+    if (!std::filesystem::exists(model_card_path(dir))) return nullptr;
+    return std::make_unique<SolverModel>(SolverModel::load(dir));
+  }();
+  return m.get();
+}
+
+void BM_ShippedModel(benchmark::State& state) {
+  const SolverModel* m = shipped_model();
+  if (!m) {
+    state.SkipWithError("no shipped model (models/default)");
+    return;
+  }
+  const int B = static_cast<int>(state.range(0));
+  auto in = make_input(B, m->num_markers());
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> out;
+  SolverModel::Output one;
+  for (auto _ : state) {
+    if (B == 1)
+      m->solve(in.markers.data(), in.visible.data(), one, ws);
+    else
+      m->solve_batch(in.markers.data(), in.visible.data(), B, out, ws);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * B);
+}
+BENCHMARK(BM_ShippedModel)->Arg(1)->Arg(64)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 #ifdef OPENMOCAP_HAVE_TORCH
 // libtorch forward of the same architecture (fresh weights), the whole
