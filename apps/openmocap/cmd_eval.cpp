@@ -9,6 +9,7 @@
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
 #if OPENMOCAP_HAVE_TORCH
+#include "openmocap/baselines/neighbour_fill_net.hpp"
 #include "openmocap/solver/take_solve.hpp"
 #include "openmocap/train/baseline_training.hpp"
 #include "openmocap/train/evaluation.hpp"
@@ -37,8 +38,9 @@ Runner register_eval(CLI::App& app) {
       throw Error::in_file(dir.string(), "eval: no solver model here (model.json + model.npz); train one with "
                                          "`openmocap train` or pass --model");
     std::vector<std::filesystem::path> dirs(data.begin(), data.end());
-    // Dispatches on the card's extra.arch (the solver or a learned baseline).
-    Json r = evaluate_model_dir(dir, dirs, o);
+    // Dispatches on the card's extra.arch (the solver, a learned baseline,
+    // or neighbour-fill: the fill of its card's options, then the network).
+    Json r = evaluate_any_model(dir, dirs, o);
     r["model"] = dir.string();
     if (json_out == "-") {
       std::cout << r.dump(2) << "\n";

@@ -7,10 +7,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <iostream>
 
 #include "commands.hpp"
 #include "openmocap/baselines/calibration.hpp"
+#include "openmocap/baselines/hybrid.hpp"
 #include "openmocap/baselines/ik_solver.hpp"
 #include "openmocap/baselines/neighbour_fill.hpp"
 #include "openmocap/baselines/subject.hpp"
@@ -48,6 +50,8 @@ Runner register_ik(CLI::App& app) {
   static int calib_frames = 240, calib_solve_frames = 40, frames = 0, max_iterations = IkOptions{}.max_iterations, gap = 30;
   static double smooth = 0.0, robust_mm = 10.0, prior = 0.002, tolerance = IkOptions{}.function_tolerance;
   static int calib_iterations = CalibrationOptions{}.max_iterations;
+  static bool hybrid = false, no_network_init = false;
+  static double fill_weight = HybridOptions{}.fill_weight;
   static double scale_sigma = CalibrationOptions{}.scale_sigma, offset_sigma_mm = CalibrationOptions{}.offset_sigma_m * 1000;
   sub->add_option("input", input, "Take: .npz (dataset shard or markers) or .c3d")->required();
   sub->add_option("--model", model, "Model folder whose card gives names, layout and the template subject "
@@ -81,6 +85,12 @@ Runner register_ik(CLI::App& app) {
                   "shard (a training shard: the layout's bone table; else the layout's first listed segment)");
   sub->add_option("--calib-iterations", calib_iterations, "Markers calibration: LM iterations of the joint problem")
       ->check(CLI::PositiveNumber);
+  sub->add_flag("--hybrid", hybrid,
+                "Hybrid: the --model network's solution (an openmocap solver) is the initial guess and the "
+                "occlusion fill of the IK; the JSON gets \"hybrid\" counters and the network's own \"network_metrics\"");
+  sub->add_option("--fill-weight", fill_weight, "Hybrid: weight of a network-filled marker (observed: 1; 0: no fill)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--no-network-init", no_network_init, "Hybrid: start each frame from the previous one, not the network");
   sub->add_option("--fill-gap", gap, "Neighbour fill (reported with ground truth): longest interpolated gap, frames")
       ->check(CLI::NonNegativeNumber);
   return [] {
@@ -131,7 +141,24 @@ Runner register_ik(CLI::App& app) {
     const int F = take.frames, K = take.markers, J = subject.joints();
     std::vector<Vec3> pos(static_cast<size_t>(F) * K);
     for (size_t i = 0; i < pos.size(); ++i) pos[i] = take.positions[i].cast<double>();
-    const IkSolution sol = ik.solve(F, pos, take.visible);
+    IkSolution sol;
+    Json hybrid_counters;
+    std::vector<SolverModel::Output> network;
+    if (hybrid) {
+      const SolverModel model = SolverModel::load(dir);
+      HybridOptions ho;
+      ho.ik = io;
+      ho.fill_weight = fill_weight;
+      ho.network_init = !no_network_init;
+      HybridResult h = solve_hybrid(subject, model, F, take.positions, take.visible, ho);
+      sol = std::move(h.ik);
+      network = std::move(h.network);
+      hybrid_counters = h.counters.to_json();
+      hybrid_counters["fill_weight"] = fill_weight;
+      hybrid_counters["network_init"] = !no_network_init;
+    } else {
+      sol = ik.solve(F, pos, take.visible);
+    }
     Motion motion = sol.motion;
     motion.fps = take.fps;
     write_bvh(out, subject.skeleton, motion);
@@ -158,19 +185,40 @@ Runner register_ik(CLI::App& app) {
     for (int f = 0; f < F && flags.size() < 50; ++f)
       if (sol.flagged[f]) flags.push_back(Json{{"frame", f}, {"reason", sol.reasons[f]}});
     r["flags"] = flags;
+    if (hybrid) r["hybrid"] = hybrid_counters;
 
     if (!take.gt_joints.empty()) {
-      MetricsAccumulator acc(card.config.parents);
-      std::vector<Mat3> rp(J);
-      for (int f = 0; f < F; ++f) {
-        for (int j = 0; j < J; ++j) rp[j] = sol.world_rotations[static_cast<size_t>(f) * J + j].toRotationMatrix();
-        acc.add_frame(&sol.joint_positions[static_cast<size_t>(f) * J], &take.gt_joints[static_cast<size_t>(f) * J],
-                      rp.data(), &take.gt_rotations[static_cast<size_t>(f) * J],
-                      take.gt_markers.empty() ? nullptr : &sol.markers_filled[static_cast<size_t>(f) * K],
-                      take.gt_markers.empty() ? nullptr : &take.gt_markers[static_cast<size_t>(f) * K],
-                      &take.visible[static_cast<size_t>(f) * K], K);
-      }
-      r["metrics"] = acc.result().to_json();
+      // Joints, world rotations, markers of frame f (null: skip the frame).
+      using FrameOf = std::function<bool(int f, const Vec3*& joints, const Quat*& rotations, const Vec3*& markers)>;
+      auto metrics_of = [&](const FrameOf& frame) {
+        MetricsAccumulator acc(card.config.parents);
+        std::vector<Mat3> rp(J);
+        const Vec3 *jp = nullptr, *mp = nullptr;
+        const Quat* qp = nullptr;
+        for (int f = 0; f < F; ++f) {
+          if (!frame(f, jp, qp, mp)) continue;
+          for (int j = 0; j < J; ++j) rp[j] = qp[j].toRotationMatrix();
+          acc.add_frame(jp, &take.gt_joints[static_cast<size_t>(f) * J], rp.data(),
+                        &take.gt_rotations[static_cast<size_t>(f) * J], take.gt_markers.empty() ? nullptr : mp,
+                        take.gt_markers.empty() ? nullptr : &take.gt_markers[static_cast<size_t>(f) * K],
+                        &take.visible[static_cast<size_t>(f) * K], K);
+        }
+        return acc.result().to_json();
+      };
+      r["metrics"] = metrics_of([&](int f, const Vec3*& jp, const Quat*& qp, const Vec3*& mp) {
+        jp = &sol.joint_positions[static_cast<size_t>(f) * J];
+        qp = &sol.world_rotations[static_cast<size_t>(f) * J];
+        mp = &sol.markers_filled[static_cast<size_t>(f) * K];
+        return true;
+      });
+      if (hybrid)  // the network alone, on the frames it solved
+        r["network_metrics"] = metrics_of([&](int f, const Vec3*& jp, const Quat*& qp, const Vec3*& mp) {
+          if (!network[f].valid) return false;
+          jp = network[f].joints.data();
+          qp = network[f].joint_rotations.data();
+          mp = network[f].markers.data();
+          return true;
+        });
       // Where the orientation error sits (non-leaf joints, as JOE).
       const auto non_leaf = non_leaf_joints(card.config.parents);
       Json per = Json::object();
@@ -217,6 +265,9 @@ Runner register_ik(CLI::App& app) {
         fmt::print("  markers      occluded {:.3f} cm, visible {:.3f} cm\n", m.value("marker_occluded_cm", NAN),
                    m.value("marker_visible_cm", NAN));
       }
+      if (r.contains("network_metrics"))
+        fmt::print("  network      JPE {:.3f} cm, JOE {:.3f} deg (the hybrid's guess alone)\n",
+                   r["network_metrics"].value("jpe_cm", NAN), r["network_metrics"].value("joe_deg", NAN));
       if (r.contains("neighbour_fill"))
         fmt::print("  neighbour fill: occluded markers {:.3f} cm ({} filled, {} unfilled)\n",
                    r["neighbour_fill"].value("marker_occluded_cm", NAN),

@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "openmocap/core/error.hpp"
 #if OPENMOCAP_HAVE_TORCH
+#include "openmocap/baselines/neighbour_fill_net.hpp"
 #include "openmocap/train/trainer.hpp"
 #endif
 
@@ -66,9 +67,20 @@ Runner register_train(CLI::App& app) {
   sub->add_flag("--resume", o.resume, "Continue from the checkpoint in --out");
   sub->add_option("--init", init, "Start from the weights of a model folder (architecture from its card)");
   sub->add_option("--arch", o.arch,
-                  "openmocap (the solver), denoiser (Holden 2018 MLP), no-chain or coupled (ablations); "
+                  "openmocap (the solver), denoiser (Holden 2018 MLP), no-chain or coupled (ablations), "
+                  "neighbour-fill (the denoiser MLP on markers completed by the neighbour fill); "
                   "see docs/RESULTS.md \"Learned baselines and ablations\"")
-      ->check(CLI::IsMember({"openmocap", "denoiser", "no-chain", "coupled"}));
+      ->check(CLI::IsMember({"openmocap", "denoiser", "no-chain", "coupled", "neighbour-fill"}));
+  static std::string fill_subject = "gt";
+  static NeighbourFillNetOptions fill;
+  sub->add_option("--fill-subject", fill_subject,
+                  "neighbour-fill: segment rest offsets per shard from its ground truth (gt: J_t/J_R/M of the "
+                  "first --fill-calib-frames frames) or its rest pose (rest)")
+      ->check(CLI::IsMember({"gt", "rest"}));
+  sub->add_option("--fill-calib-frames", fill.calibration_frames, "neighbour-fill: frames of the gt calibration (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--fill-gap", fill.fill.max_gap_frames, "neighbour-fill: longest interpolated gap, frames")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--dense-width", o.dense_width, "denoiser: width of the residual dense blocks")
       ->check(CLI::PositiveNumber);
   sub->add_option("--dense-blocks", o.dense_blocks, "denoiser: residual dense blocks")->check(CLI::NonNegativeNumber);
@@ -107,6 +119,10 @@ Runner register_train(CLI::App& app) {
     o.init = init;
     ensure_passive_openmp();
     o.command = command_line();
+    if (o.arch == "neighbour-fill") {
+      fill.subject = subject_source_from_name(fill_subject);
+      set_neighbour_fill_transform(o, fill);
+    }
     const TrainSummary s = run_training(o);
     std::cout << s.text();
     return 0;

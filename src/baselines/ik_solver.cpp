@@ -26,6 +26,7 @@ constexpr int kStride = 8;
 struct MarkerFk {
   std::vector<Vec3> chain_offsets;  // [i] = offset of chain[i] in chain[i-1]'s frame (i >= 1)
   Vec3 marker_offset, observed;
+  double weight = 1.0;
 
   template <typename T>
   bool operator()(T const* const* p, T* r) const {
@@ -46,7 +47,7 @@ struct MarkerFk {
     const T o[3] = {T(marker_offset.x()), T(marker_offset.y()), T(marker_offset.z())};
     T ro[3];
     ceres::UnitQuaternionRotatePoint(W, o, ro);
-    for (int a = 0; a < 3; ++a) r[a] = t[a] + ro[a] - T(observed[a]);
+    for (int a = 0; a < 3; ++a) r[a] = T(weight) * (t[a] + ro[a] - T(observed[a]));
     return true;
   }
 };
@@ -181,11 +182,18 @@ IkPose IkSolver::cold_start(std::span<const Vec3> observed, std::span<const std:
   return p;
 }
 
-IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<const std::uint8_t> visible,
-                                    const IkPose& start, const IkPose& fallback, const IkPose* previous) const {
+IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<const std::uint8_t> visible_in,
+                                    const IkPose& start, const IkPose& fallback, const IkPose* previous,
+                                    std::span<const double> weights) const {
   const int J = subject_.joints(), K = subject_.markers();
-  if (static_cast<int>(observed.size()) != K || static_cast<int>(visible.size()) != K)
+  if (static_cast<int>(observed.size()) != K || static_cast<int>(visible_in.size()) != K)
     throw Error("ik: a frame needs " + std::to_string(K) + " markers, got " + std::to_string(observed.size()));
+  if (!weights.empty() && static_cast<int>(weights.size()) != K)
+    throw Error("ik: " + std::to_string(weights.size()) + " marker weights for " + std::to_string(K) + " markers");
+  // A marker of weight 0 (or a non-finite weight) is not used at all.
+  std::vector<std::uint8_t> visible(visible_in.begin(), visible_in.end());
+  for (int k = 0; k < K && !weights.empty(); ++k)
+    if (!(weights[k] > 0) || !std::isfinite(weights[k])) visible[k] = 0;
   if (static_cast<int>(start.local.size()) != J || static_cast<int>(fallback.local.size()) != J)
     throw Error("ik: a pose needs " + std::to_string(J) + " rotations");
   IkFrameResult res;
@@ -259,6 +267,7 @@ IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<co
     for (size_t i = 0; i < c.size(); ++i) f->chain_offsets[i] = i == 0 ? Vec3::Zero() : Vec3(sk.offset(c[i]));
     f->marker_offset = subject_.marker_offsets[k];
     f->observed = observed[k];
+    if (!weights.empty()) f->weight = weights[k];
     auto* cost = new ceres::DynamicAutoDiffCostFunction<MarkerFk, kStride>(f);
     std::vector<double*> blocks{t};
     cost->AddParameterBlock(3);
@@ -329,13 +338,16 @@ IkFrameResult IkSolver::solve_frame(std::span<const Vec3> observed, std::span<co
 }
 
 IkSolution IkSolver::solve(int frames, std::span<const Vec3> positions, std::span<const std::uint8_t> visible,
-                           const IkInitialGuess* guess) const {
+                           const IkInitialGuess* guess, std::span<const double> weights) const {
   const int J = subject_.joints(), K = subject_.markers();
   if (frames < 0 || static_cast<int64_t>(positions.size()) != static_cast<int64_t>(frames) * K ||
       positions.size() != visible.size())
     throw Error("ik: " + std::to_string(frames) + " frames of " + std::to_string(K) + " markers need " +
                 std::to_string(static_cast<int64_t>(frames) * K) + " positions and visibilities, got " +
                 std::to_string(positions.size()) + " and " + std::to_string(visible.size()));
+  if (!weights.empty() && weights.size() != positions.size())
+    throw Error("ik: " + std::to_string(weights.size()) + " marker weights for " + std::to_string(positions.size()) +
+                " samples");
   if (guess) {
     if (guess->frames != frames || static_cast<int64_t>(guess->local_rotations.size()) != int64_t(frames) * J ||
         static_cast<int>(guess->root_positions.size()) != frames ||
@@ -353,6 +365,8 @@ IkSolution IkSolver::solve(int frames, std::span<const Vec3> positions, std::spa
   s.iterations.assign(frames, 0);
   s.flagged.assign(frames, 0);
   s.reasons.assign(frames, "");
+  s.held_joints.assign(frames, 0);
+  s.solved.assign(frames, 0);
   std::vector<IkPose> poses(frames);
   std::vector<std::uint8_t> have(frames, 0);
   IkPose prev;
@@ -372,8 +386,12 @@ IkSolution IkSolver::solve(int frames, std::span<const Vec3> positions, std::spa
     const IkPose cold = (have_guess || (have_prev && options_.warm_start)) ? IkPose{} : cold_start(obs, vis);
     const IkPose& fallback = have_guess ? g : have_prev ? prev : cold;
     const IkPose& start = have_guess ? g : (have_prev && options_.warm_start) ? prev : cold;
-    IkFrameResult r = solve_frame(obs, vis, start, fallback.local.empty() ? cold : fallback, have_prev ? &prev : nullptr);
+    const auto w = weights.empty() ? weights : weights.subspan(static_cast<size_t>(f) * K, K);
+    IkFrameResult r =
+        solve_frame(obs, vis, start, fallback.local.empty() ? cold : fallback, have_prev ? &prev : nullptr, w);
     s.reasons[f] = r.reason;
+    s.held_joints[f] = static_cast<int>(r.held.size());
+    s.solved[f] = r.solved ? 1 : 0;
     s.cost[f] = r.cost;
     s.iterations[f] = r.iterations;
     if (r.solved || have_prev || have_guess) {

@@ -66,19 +66,74 @@ struct PerJoint {
   std::int64_t frames = 0;
 };
 
-std::int64_t eval_frames(const BatchSolver& solve, const Shard& s, const std::vector<int>& frames_in,
-                         MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
-                         std::int64_t* skipped, int batch, PerJoint* pj) {
-  const int K = s.markers, J = s.joints;
+std::vector<int> all_frames_if_empty(const Shard& s, const std::vector<int>& frames_in) {
   std::vector<int> frames = frames_in;
   if (frames.empty())
     for (int f = 0; f < s.frames; ++f) frames.push_back(f);
+  return frames;
+}
+
+/// Adds out[i] (the solution of frames[i]) to the accumulators.
+std::int64_t accumulate(const Shard& s, const std::vector<int>& frames, const SolverModel::Output* out,
+                        MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                        std::int64_t* skipped, PerJoint* pj) {
+  const int K = s.markers, J = s.joints;
+  std::vector<Vec3> jg(J), mg(K);
+  std::vector<Mat3> rp(J), rg(J);
+  std::int64_t added = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const int f = frames[i];
+    const auto& o = out[i];
+    if (!o.valid) {
+      if (skipped) ++*skipped;
+      continue;
+    }
+    for (int j = 0; j < J; ++j) {
+      const size_t q = static_cast<size_t>(f) * J + j;
+      jg[j] = Vec3(s.J_t[q * 3], s.J_t[q * 3 + 1], s.J_t[q * 3 + 2]);
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) rg[j](r, c) = s.J_R[q * 9 + r * 3 + c];
+      rp[j] = o.joint_rotations[j].toRotationMatrix();
+    }
+    for (int k = 0; k < K; ++k) {
+      const size_t q = static_cast<size_t>(f) * K + k;
+      mg[k] = Vec3(s.M[q * 3], s.M[q * 3 + 1], s.M[q * 3 + 2]);
+    }
+    const std::uint8_t* v = &s.visible[static_cast<size_t>(f) * K];
+    if (pj) {
+      pj->pos.resize(J, 0.0);
+      pj->rot.resize(J, 0.0);
+      for (int j = 0; j < J; ++j) {
+        pj->pos[j] += 100.0 * (o.joints[j] - jg[j]).norm();
+        pj->rot[j] += rotation_error_deg(rp[j], rg[j]);
+      }
+      ++pj->frames;
+    }
+    all.add_frame(o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
+    if (frame_buckets) {
+      int hidden = 0;
+      for (int k = 0; k < K; ++k) hidden += v[k] ? 0 : 1;
+      (*frame_buckets)[frame_bucket(static_cast<double>(hidden) / K)].add_frame(
+          o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
+    }
+    ++added;
+  }
+  return added;
+}
+
+/// Metrics of a shard's frames, whatever solves them.
+using FrameEvaluator = std::function<std::int64_t(const Shard&, const std::vector<int>&, MetricsAccumulator&,
+                                                  std::vector<MetricsAccumulator>*, std::int64_t*, PerJoint*)>;
+
+std::int64_t eval_frames(const BatchSolver& solve, const Shard& s, const std::vector<int>& frames_in,
+                         MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                         std::int64_t* skipped, int batch, PerJoint* pj) {
+  const int K = s.markers;
+  const std::vector<int> frames = all_frames_if_empty(s, frames_in);
   batch = std::max(1, batch);
   std::vector<SolverModel::Output> out;
   std::vector<Vec3f> m;
   std::vector<std::uint8_t> vis;
-  std::vector<Vec3> jg(J), mg(K);
-  std::vector<Mat3> rp(J), rg(J);
   std::int64_t added = 0;
   for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
     const int n = static_cast<int>(std::min<size_t>(batch, frames.size() - b0));
@@ -94,47 +149,25 @@ std::int64_t eval_frames(const BatchSolver& solve, const Shard& s, const std::ve
       }
     }
     solve(m.data(), vis.data(), n, out);
-    for (int i = 0; i < n; ++i) {
-      const int f = frames[b0 + i];
-      const auto& o = out[i];
-      if (!o.valid) {
-        if (skipped) ++*skipped;
-        continue;
-      }
-      for (int j = 0; j < J; ++j) {
-        const size_t q = static_cast<size_t>(f) * J + j;
-        jg[j] = Vec3(s.J_t[q * 3], s.J_t[q * 3 + 1], s.J_t[q * 3 + 2]);
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) rg[j](r, c) = s.J_R[q * 9 + r * 3 + c];
-        rp[j] = o.joint_rotations[j].toRotationMatrix();
-      }
-      for (int k = 0; k < K; ++k) {
-        const size_t q = static_cast<size_t>(f) * K + k;
-        mg[k] = Vec3(s.M[q * 3], s.M[q * 3 + 1], s.M[q * 3 + 2]);
-      }
-      const std::uint8_t* v = &s.visible[static_cast<size_t>(f) * K];
-      if (pj) {
-        pj->pos.resize(J, 0.0);
-        pj->rot.resize(J, 0.0);
-        for (int j = 0; j < J; ++j) {
-          pj->pos[j] += 100.0 * (o.joints[j] - jg[j]).norm();
-          pj->rot[j] += rotation_error_deg(rp[j], rg[j]);
-        }
-        ++pj->frames;
-      }
-      all.add_frame(o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
-      if (frame_buckets) {
-        int hidden = 0;
-        for (int k = 0; k < K; ++k) hidden += v[k] ? 0 : 1;
-        (*frame_buckets)[frame_bucket(static_cast<double>(hidden) / K)].add_frame(
-            o.joints.data(), jg.data(), rp.data(), rg.data(), o.markers.data(), mg.data(), v, K);
-      }
-      ++added;
-    }
+    const std::vector<int> part(frames.begin() + b0, frames.begin() + b0 + n);
+    added += accumulate(s, part, out.data(), all, frame_buckets, skipped, pj);
   }
   return added;
 }
 
+std::int64_t eval_sequence(const ShardSolver& solve, const Shard& s, const std::vector<int>& frames_in,
+                           MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                           std::int64_t* skipped, PerJoint* pj) {
+  const std::vector<int> frames = all_frames_if_empty(s, frames_in);
+  std::vector<SolverModel::Output> out;
+  solve(s, frames, out);
+  if (out.size() != frames.size())
+    throw Error(fmt::format("eval: a shard solver returned {} outputs for {} frames", out.size(), frames.size()));
+  return accumulate(s, frames, out.data(), all, frame_buckets, skipped, pj);
+}
+
+Json evaluate_with(const SolverConfig& c, const FrameEvaluator& evaluate,
+                   const std::vector<std::filesystem::path>& data, const EvalOptions& options);
 
 /// The Eigen solver as a BatchSolver (one workspace per call site).
 BatchSolver model_solver(const SolverModel& model) {
@@ -152,6 +185,12 @@ std::int64_t evaluate_shard_frames(const BatchSolver& solver, const Shard& s, co
   return eval_frames(solver, s, frames, all, frame_buckets, skipped, batch, nullptr);
 }
 
+std::int64_t evaluate_shard_frames(const ShardSolver& solver, const Shard& s, const std::vector<int>& frames,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped) {
+  return eval_sequence(solver, s, frames, all, frame_buckets, skipped, nullptr);
+}
+
 std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, const std::vector<int>& frames,
                                    MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
                                    std::int64_t* skipped, int batch) {
@@ -165,6 +204,25 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
 
 Json evaluate_datasets(const SolverConfig& c, const BatchSolver& solver, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options) {
+  return evaluate_with(
+      c,
+      [&](const Shard& s, const std::vector<int>& f, MetricsAccumulator& acc, std::vector<MetricsAccumulator>* b,
+          std::int64_t* sk, PerJoint* pj) { return eval_frames(solver, s, f, acc, b, sk, options.batch, pj); },
+      data, options);
+}
+
+Json evaluate_datasets(const SolverConfig& c, const ShardSolver& solver, const std::vector<std::filesystem::path>& data,
+                       const EvalOptions& options) {
+  return evaluate_with(
+      c,
+      [&](const Shard& s, const std::vector<int>& f, MetricsAccumulator& acc, std::vector<MetricsAccumulator>* b,
+          std::int64_t* sk, PerJoint* pj) { return eval_sequence(solver, s, f, acc, b, sk, pj); },
+      data, options);
+}
+
+namespace {
+Json evaluate_with(const SolverConfig& c, const FrameEvaluator& evaluate,
+                   const std::vector<std::filesystem::path>& data, const EvalOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   struct Item {
     const ShardReader* reader;
@@ -212,7 +270,7 @@ Json evaluate_datasets(const SolverConfig& c, const BatchSolver& solver, const s
     const int b = sequence_bucket(occ);
     MetricsAccumulator one(c.parents);
     std::int64_t sk = 0;
-    eval_frames(solver, s, frames, one, &frm, &sk, options.batch, &pj);
+    evaluate(s, frames, one, &frm, &sk, &pj);
     skipped += sk;
     all.merge(one);
     seq[b].merge(one);
@@ -263,6 +321,7 @@ Json evaluate_datasets(const SolverConfig& c, const BatchSolver& solver, const s
   out["per_shard"] = per_shard;
   return out;
 }
+}  // namespace
 
 std::string evaluation_text(const Json& r) {
   auto num = [](const Json& v, const char* fmtstr) {

@@ -105,6 +105,8 @@ struct IkSolution {
   std::vector<int> iterations;            ///< frames
   std::vector<std::uint8_t> flagged;      ///< frames, 1 when reason is set
   std::vector<std::string> reasons;       ///< frames
+  std::vector<int> held_joints;           ///< frames: joints held at the fallback (flagged ones)
+  std::vector<std::uint8_t> solved;       ///< frames: 0 = no usable marker, the pose was repeated
   int flagged_frames = 0;
   double seconds = 0.0;                   ///< solve time (wall)
   /// frames, reasons and indices of the flagged frames.
@@ -121,9 +123,11 @@ class IkSolver {
   /// One frame: `observed` (K), `visible` (K; 0 or non-finite = missing).
   /// `start` seeds LM; `fallback` is what held joints keep (may be the same);
   /// `previous` is the smoothness target (null: none). With no visible
-  /// marker the result is `fallback`, solved = false.
+  /// marker the result is `fallback`, solved = false. `weights`: K marker
+  /// weights (see the file comment) or empty (all 1).
   IkFrameResult solve_frame(std::span<const Vec3> observed, std::span<const std::uint8_t> visible,
-                            const IkPose& start, const IkPose& fallback, const IkPose* previous) const;
+                            const IkPose& start, const IkPose& fallback, const IkPose* previous,
+                            std::span<const double> weights = {}) const;
 
   /// Cold-start guess of one frame: rest pose, root rotation and
   /// translation from Kabsch of the visible markers' rest positions on the
@@ -132,9 +136,9 @@ class IkSolver {
   IkPose cold_start(std::span<const Vec3> observed, std::span<const std::uint8_t> visible) const;
 
   /// Every frame in order (warm-started per options). `positions`, `visible`
-  /// are frames * K; `guess` may be null.
+  /// are frames * K; `guess` may be null; `weights` frames * K or empty.
   IkSolution solve(int frames, std::span<const Vec3> positions, std::span<const std::uint8_t> visible,
-                   const IkInitialGuess* guess = nullptr) const;
+                   const IkInitialGuess* guess = nullptr, std::span<const double> weights = {}) const;
 
   /// Rest pose (identity rotations, root at the origin).
   IkPose rest_pose() const;

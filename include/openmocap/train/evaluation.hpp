@@ -51,6 +51,16 @@ std::int64_t evaluate_shard_frames(const BatchSolver& solver, const Shard& shard
                                    MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
                                    std::int64_t* skipped = nullptr, int batch = 256);
 
+/// A method that needs a whole shard in time order (IK, hybrid, neighbour
+/// fill: baselines/shard_methods.hpp): it writes one output per frame of
+/// `frames` (empty: every frame), in that order; `valid` false = skipped.
+/// The metrics use the shard's own visibility (occluded = not visible in M1).
+using ShardSolver =
+    std::function<void(const Shard& shard, const std::vector<int>& frames, std::vector<SolverModel::Output>& out)>;
+std::int64_t evaluate_shard_frames(const ShardSolver& solver, const Shard& shard, const std::vector<int>& frames,
+                                   MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
+                                   std::int64_t* skipped = nullptr);
+
 struct EvalOptions {
   std::string split = "test";     ///< train | val | test | all
   int max_frames_per_shard = 0;   ///< 0: every frame; else evenly spaced frames
@@ -70,6 +80,9 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
 
 /// The same for any solver; `config` gives the names and parents it solves for.
 Json evaluate_datasets(const SolverConfig& config, const BatchSolver& solver,
+                       const std::vector<std::filesystem::path>& data, const EvalOptions& options);
+/// The same for a sequence method (frames chosen as above, solved per shard).
+Json evaluate_datasets(const SolverConfig& config, const ShardSolver& solver,
                        const std::vector<std::filesystem::path>& data, const EvalOptions& options);
 
 /// A few lines for the terminal from evaluate_datasets' JSON.
