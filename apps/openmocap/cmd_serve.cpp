@@ -4,31 +4,18 @@
 
 #include <atomic>
 #include <csignal>
-#include <sched.h>
-
-#include <cerrno>
-#include <cstring>
+#include <fstream>
 #include <iostream>
 
 #include "commands.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
 #include "openmocap/solver/take_solve.hpp"
+#include "openmocap/stream/realtime.hpp"
 #include "openmocap/stream/server.hpp"
 
 namespace omc::cli {
 
-namespace {
-// SCHED_FIFO for a live process on a shared machine: it then preempts
-// batch work (builds, training) instead of queueing behind it. Needs
-// CAP_SYS_NICE; without it the process runs on with a warning.
-void make_realtime(const char* who) {
-  sched_param p{};
-  p.sched_priority = 10;
-  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
-    std::cerr << who << ": --realtime: " << std::strerror(errno) << " (running with normal priority)\n";
-}
-}  // namespace
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -38,7 +25,7 @@ extern "C" void on_signal(int) { g_stop.store(true); }
 Runner register_serve(CLI::App& app) {
   auto* sub = app.add_subcommand("serve", "Solve marker frames received over UDP and send the results back");
   static stream::ServerOptions o;
-  static std::string model, mode = "single", json_out;
+  static std::string model, mode = "single", json_out, trace_out;
   sub->add_option("--bind", o.bind, "Local address host:port (port 0 = any free port)")->capture_default_str();
   sub->add_option("--reply-to", o.reply_to, "Send results to host:port instead of back to each sender");
   sub->add_option("--model", model, "Model folder (default: models/default of the repository)");
@@ -57,6 +44,7 @@ Runner register_serve(CLI::App& app) {
   sub->add_option("--min-visible", o.solve.min_visible, "Frames with fewer usable markers are not solved")
       ->capture_default_str();
   sub->add_option("--json", json_out, "Write the final summary as JSON");
+  sub->add_option("--trace", trace_out, "Write per-frame stage times (ns, steady clock) as CSV");
   sub->add_option("--ws", o.ws_bind,
                   "Also broadcast results as JSON over WebSocket on host:port (for `view --live`; port 0 = any)");
   sub->add_option("--ws-rate", o.ws_max_rate, "Most WebSocket result messages per second (0 = every frame)")
@@ -74,10 +62,11 @@ Runner register_serve(CLI::App& app) {
     const SolverModel m = SolverModel::load(dir);
     o.mode = mode == "batch" ? stream::SolveMode::batch : stream::SolveMode::single;
     o.log = &std::cerr;
+    o.trace = !trace_out.empty();
     o.stop = &g_stop;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
-    if (realtime) make_realtime("serve");
+    if (realtime) stream::make_realtime("serve", stream::kServerRealtimePriority, std::cerr);
     stream::StreamServer server(m, o);
     std::cerr << fmt::format("serve: listening on {} ({} markers, {} joints, mode {}), model {}\n",
                              server.local().to_string(), m.num_markers(), m.num_joints(), mode, dir.string());
@@ -90,6 +79,11 @@ Runner register_serve(CLI::App& app) {
     std::cerr << server.stats_line() << "\n";
     std::cout << s.to_text();
     if (!json_out.empty()) save_json(json_out, s.to_json());
+    if (!trace_out.empty()) {
+      std::ofstream f(trace_out);
+      stream::StreamServer::write_trace(f, server.traces());
+      if (!f) throw Error::in_file(trace_out, "serve: cannot write the trace");
+    }
     return 0;
   };
 }

@@ -2,10 +2,7 @@
 // (stream/client.hpp): paced FRAMEs from a take or synthetic, latency report.
 #include <fmt/format.h>
 
-#include <sched.h>
-
-#include <cerrno>
-#include <cstring>
+#include <fstream>
 #include <iostream>
 
 #include "commands.hpp"
@@ -13,26 +10,16 @@
 #include "openmocap/core/json.hpp"
 #include "openmocap/solver/take_solve.hpp"
 #include "openmocap/stream/client.hpp"
+#include "openmocap/stream/realtime.hpp"
 #include "openmocap/stream/udp.hpp"
 
 namespace omc::cli {
 
-namespace {
-// SCHED_FIFO for a live process on a shared machine: it then preempts
-// batch work (builds, training) instead of queueing behind it. Needs
-// CAP_SYS_NICE; without it the process runs on with a warning.
-void make_realtime(const char* who) {
-  sched_param p{};
-  p.sched_priority = 10;
-  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
-    std::cerr << who << ": --realtime: " << std::strerror(errno) << " (running with normal priority)\n";
-}
-}  // namespace
 
 Runner register_stream_client(CLI::App& app) {
   auto* sub = app.add_subcommand("stream-client", "Send marker frames to `serve` at a fixed rate; report latency");
   static stream::ClientOptions o;
-  static std::string take, model, json_out, encoding = "visible";
+  static std::string take, model, json_out, trace_out, encoding = "visible";
   static double occlusion = 0.1;
   static bool verbose = false;
   sub->add_option("--target", o.target, "Server address host:port")->capture_default_str();
@@ -55,6 +42,7 @@ Runner register_stream_client(CLI::App& app) {
   sub->add_option("--drain", o.drain_s, "Seconds to wait for results after the last frame")->capture_default_str();
   sub->add_option("--seed", o.seed, "Seed of --loss/--reorder/synthetic occlusion")->capture_default_str();
   sub->add_option("--json", json_out, "Write the figures as JSON");
+  sub->add_option("--trace", trace_out, "Write per-result stage times (ns, steady clock) as CSV");
   sub->add_flag("--verbose", verbose, "Progress lines on stderr");
   static bool realtime = false;
   sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
@@ -68,10 +56,11 @@ Runner register_stream_client(CLI::App& app) {
     const SolverConfig config = ModelCard::from_json(load_json(model_card_path(dir)), model_card_path(dir).string()).config;
     o.encoding = encoding == "all" ? stream::PositionEncoding::all_markers : stream::PositionEncoding::visible_only;
     if (verbose) o.log = &std::cerr;
+    o.trace = !trace_out.empty();
     const stream::FrameSource src =
         take.empty() ? stream::FrameSource::synthetic(config, 2400, o.rate_hz, occlusion, o.seed)
                      : stream::FrameSource::from_take(take, config);
-    if (realtime) make_realtime("stream-client");
+    if (realtime) stream::make_realtime("stream-client", stream::kClientRealtimePriority, std::cerr);
     const stream::ClientReport r = stream::run_client(src, o);
     std::cout << r.to_text();
     if (!json_out.empty()) {
@@ -80,6 +69,11 @@ Runner register_stream_client(CLI::App& app) {
       j["target"] = o.target;
       j["source"] = take.empty() ? std::string("synthetic") : take;
       save_json(json_out, j);
+    }
+    if (!trace_out.empty()) {
+      std::ofstream f(trace_out);
+      r.write_trace(f);
+      if (!f) throw Error::in_file(trace_out, "stream-client: cannot write the trace");
     }
     return 0;
   };

@@ -106,7 +106,8 @@ Json ClientReport::to_json() const {
          {"e2e_latency", e2e.to_json()},
          {"server_latency", server.to_json()},
          {"send_to_result_latency", send_to_result.to_json()},
-         {"send_lag", send_lag.to_json()}};
+         {"send_lag", send_lag.to_json()},
+         {"receive_wait", receive_wait.to_json()}};
   if (server_stats) {
     Json c = Json::object();
     for (int i = 0; i < stat_count; ++i) c[std::string(stat_name(i))] = server_stats->counters[i];
@@ -128,6 +129,8 @@ std::string ClientReport::to_text() const {
                    server.p50_ms, server.p90_ms, server.p99_ms, server.max_ms);
   s += fmt::format("  pacing lag ms: p50 {:.3f} p99 {:.3f} max {:.3f}\n", send_lag.p50_ms, send_lag.p99_ms,
                    send_lag.max_ms);
+  s += fmt::format("  result arrival -> read ms: p50 {:.3f} p99 {:.3f} max {:.3f}\n", receive_wait.p50_ms,
+                   receive_wait.p99_ms, receive_wait.max_ms);
   s += fmt::format(
       "  lost {} late {} out_of_order {} duplicate {} unexpected {} | labels sent {} (requested {}), model matched "
       "{}\n",
@@ -139,6 +142,13 @@ std::string ClientReport::to_text() const {
     s += "\n";
   }
   return s;
+}
+
+void ClientReport::write_trace(std::ostream& out) const {
+  out << "frame,scheduled_ns,sent_ns,arrived_ns,read_ns,server_latency_ns\n";
+  for (const ClientFrameTrace& t : trace)
+    out << fmt::format("{},{},{},{},{},{}\n", t.frame, t.scheduled_ns, t.sent_ns, t.arrived_ns, t.read_ns,
+                       t.server_latency_ns);
 }
 
 ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
@@ -175,8 +185,10 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
 
   // Receive thread: owns everything it records until joined.
   std::vector<std::uint8_t> got(static_cast<std::size_t>(total), 0);
-  std::vector<std::uint32_t> e2e, server, wire;
+  std::vector<std::uint32_t> e2e, server, wire, wait;
   e2e.reserve(static_cast<std::size_t>(total));
+  wait.reserve(static_cast<std::size_t>(total));
+  if (opt.trace) rep.trace.reserve(static_cast<std::size_t>(total));
   wire.reserve(static_cast<std::size_t>(total));
   server.reserve(static_cast<std::size_t>(total));
   std::int64_t newest = -1;
@@ -186,7 +198,8 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
     Message msg;
     while (!done.load()) {
       Endpoint from;
-      const long n = sock.receive(buf, from, 20);
+      Clock::time_point arrived;
+      const long n = sock.receive(buf, from, 20, &arrived);
       if (n < 0) continue;
       const auto t = now_ns();
       if (decode(std::span(buf.data(), static_cast<std::size_t>(n)), msg) != DecodeError::ok) continue;
@@ -211,6 +224,14 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
         if (const auto s0 = sent_at[f].load(std::memory_order_acquire))
           wire.push_back(to_u32_ns(static_cast<std::int64_t>(t - s0)));
         server.push_back(r->server_latency_ns);
+        const auto arrived_ns = static_cast<std::uint64_t>(
+            std::chrono::duration_cast<std::chrono::nanoseconds>(arrived.time_since_epoch()).count());
+        wait.push_back(to_u32_ns(static_cast<std::int64_t>(t - std::min(t, arrived_ns))));
+        if (opt.trace)
+          rep.trace.push_back(ClientFrameTrace{r->frame, static_cast<std::int64_t>(r->capture_time_ns),
+                                               static_cast<std::int64_t>(sent_at[f].load(std::memory_order_acquire)),
+                                               static_cast<std::int64_t>(arrived_ns), static_cast<std::int64_t>(t),
+                                               r->server_latency_ns});
         last_result = from_ns(t);
       } else if (std::get_if<LabelsRequest>(&msg)) {
         ++labels_requests;
@@ -313,6 +334,7 @@ ClientReport run_client(const FrameSource& source, const ClientOptions& opt) {
     rep.server = LatencySummary::of(std::move(server));
     rep.send_to_result = LatencySummary::of(std::move(wire));
     rep.send_lag = LatencySummary::of(std::move(lag));
+    rep.receive_wait = LatencySummary::of(std::move(wait));
   } catch (...) {
     stop_receiver();
     throw;

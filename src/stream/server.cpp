@@ -18,6 +18,10 @@ std::uint32_t ns_between(StreamServer::Clock::time_point a, StreamServer::Clock:
   const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(b - a).count();
   return static_cast<std::uint32_t>(std::clamp<std::int64_t>(ns, 0, 0xFFFFFFFFll));
 }
+
+std::int64_t steady_ns(StreamServer::Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
 }  // namespace
 
 LatencySummary LatencySummary::of(std::vector<std::uint32_t> ns) {
@@ -49,8 +53,8 @@ Json ServerSummary::to_json() const {
   for (int i = 1; i < kDecodeErrorCount; ++i)
     if (malformed_by_kind[i]) m[std::string(to_string(static_cast<DecodeError>(i)))] = malformed_by_kind[i];
   Json j{{"counters", c},          {"malformed_by_kind", m}, {"latency", latency.to_json()},
-              {"solve", solve.to_json()}, {"seconds", seconds},    {"frames_per_s", frames_per_s},
-              {"mean_batch", mean_batch}};
+         {"queue", queue.to_json()},  {"solve", solve.to_json()}, {"seconds", seconds},
+         {"frames_per_s", frames_per_s}, {"mean_batch", mean_batch}};
   if (has_ws) {
     j["websocket"] = Json{{"accepted", ws.ws.accepted},   {"handshakes", ws.ws.handshakes}, {"rejected", ws.ws.rejected},
                           {"closed", ws.ws.closed},       {"messages", ws.ws.messages},     {"sent", ws.ws.sent},
@@ -70,6 +74,8 @@ std::string ServerSummary::to_text() const {
   s += fmt::format("  solved {:.1f} frames/s over {:.2f} s, mean batch {:.2f}\n", frames_per_s, seconds, mean_batch);
   s += fmt::format("  latency receive->sent ms: p50 {:.3f} p90 {:.3f} p99 {:.3f} max {:.3f} (n={})\n", latency.p50_ms,
                    latency.p90_ms, latency.p99_ms, latency.max_ms, latency.count);
+  s += fmt::format("  queue ms (kernel arrival->receive): p50 {:.3f} p99 {:.3f} max {:.3f}\n", queue.p50_ms,
+                   queue.p99_ms, queue.max_ms);
   s += fmt::format("  solve ms/frame: p50 {:.3f} p99 {:.3f} max {:.3f}\n", solve.p50_ms, solve.p99_ms, solve.max_ms);
   if (has_ws)
     s += fmt::format(
@@ -189,7 +195,9 @@ void StreamServer::send(const std::vector<std::uint8_t>& packet, const Endpoint&
 
 const Endpoint& StreamServer::reply_endpoint(const Session& s) const { return has_reply_to_ ? reply_to_ : s.peer; }
 
-void StreamServer::ingest(std::span<const std::uint8_t> datagram, const Endpoint& from, Clock::time_point received) {
+void StreamServer::ingest(std::span<const std::uint8_t> datagram, const Endpoint& from, Clock::time_point received,
+                          Clock::time_point arrived) {
+  if (arrived == Clock::time_point{} || arrived > received) arrived = received;
   ++counters_[stat_received];
   Message msg;
   const DecodeError err = decode(datagram, msg);
@@ -199,7 +207,7 @@ void StreamServer::ingest(std::span<const std::uint8_t> datagram, const Endpoint
     return;
   }
   if (const auto* m = std::get_if<Frame>(&msg)) {
-    on_frame(*m, from, received);
+    on_frame(*m, from, received, arrived);
   } else if (const auto* l = std::get_if<Labels>(&msg)) {
     ++counters_[stat_control];
     on_labels(*l, from);
@@ -246,7 +254,8 @@ void StreamServer::on_labels(const Labels& m, const Endpoint& from) {
   send(packet_, reply_endpoint(s));
 }
 
-void StreamServer::on_frame(const Frame& m, const Endpoint& from, Clock::time_point received) {
+void StreamServer::on_frame(const Frame& m, const Endpoint& from, Clock::time_point received,
+                            Clock::time_point arrived) {
   Session& s = session(m.session);
   s.peer = from;
   s.last_active = received;
@@ -289,10 +298,12 @@ void StreamServer::on_frame(const Frame& m, const Endpoint& from, Clock::time_po
       v = 0;
     }
   }
-  pending_.push_back(Pending{m.session, m.frame, m.capture_time_ns, received, newer_seen, reply_endpoint(s), slot});
+  pending_.push_back(
+      Pending{m.session, m.frame, m.capture_time_ns, received, arrived, newer_seen, reply_endpoint(s), slot});
 }
 
-void StreamServer::send_result(const Pending& p, const SolverModel::Output& out, std::uint32_t solve_ns) {
+void StreamServer::send_result(const Pending& p, const SolverModel::Output& out, std::uint32_t solve_ns,
+                               Clock::time_point solve_start, Clock::time_point solve_end) {
   Result& r = result_;
   r.session = p.session;
   r.frame = p.frame;
@@ -314,8 +325,13 @@ void StreamServer::send_result(const Pending& p, const SolverModel::Output& out,
   r.server_latency_ns = ns_between(p.received, Clock::now());
   encode(r, packet_);
   send(packet_, p.reply);
+  const auto sent = Clock::now();
   ++counters_[stat_results_sent];
-  latency_ns_.push_back(ns_between(p.received, Clock::now()));
+  latency_ns_.push_back(ns_between(p.received, sent));
+  queue_ns_.push_back(ns_between(p.arrived, p.received));
+  if (options_.trace)
+    traces_.push_back(FrameTrace{p.session, p.frame, p.capture_time_ns, steady_ns(p.arrived), steady_ns(p.received),
+                                 steady_ns(solve_start), steady_ns(solve_end), steady_ns(sent)});
   // After the UDP result and its latency: the browser never delays it.
   if (ws_) broadcast_ws(p, out);
 }
@@ -356,7 +372,8 @@ int StreamServer::solve_pending() {
       arena.execute([&] { tbb::parallel_for(0, chunks, solve_chunk); });
     }
   }
-  const std::uint32_t per_frame = ns_between(t0, Clock::now()) / static_cast<std::uint32_t>(n);
+  const auto t1 = Clock::now();
+  const std::uint32_t per_frame = ns_between(t0, t1) / static_cast<std::uint32_t>(n);
   ++solve_calls_;
   for (int f = 0; f < n; ++f) {
     const Pending& p = pending_[f];
@@ -368,7 +385,7 @@ int StreamServer::solve_pending() {
     if (!outputs_[f].valid) ++counters_[stat_invalid];
     if (p.out_of_order) ++counters_[stat_out_of_order];
     solve_ns_.push_back(per_frame);
-    send_result(p, outputs_[f], per_frame);
+    send_result(p, outputs_[f], per_frame, t0, t1);
   }
   const auto now = Clock::now();
   if (!any_solved_) first_solved_ = now;
@@ -383,6 +400,7 @@ ServerSummary StreamServer::summary() const {
   s.counters = counters_;
   s.malformed_by_kind = malformed_;
   s.latency = LatencySummary::of(latency_ns_);
+  s.queue = LatencySummary::of(queue_ns_);
   s.solve = LatencySummary::of(solve_ns_);
   s.seconds = any_solved_ ? std::chrono::duration<double>(last_solved_ - first_solved_).count() : 0.0;
   const auto solved = counters_[stat_solved];
@@ -404,6 +422,13 @@ std::string StreamServer::stats_line() const {
       c[stat_received], c[stat_solved], c[stat_invalid], c[stat_out_of_order], c[stat_late], c[stat_duplicate],
       c[stat_skipped], c[stat_malformed], c[stat_no_labels], c[stat_layout_mismatch], c[stat_ignored],
       c[stat_send_errors]);
+}
+
+void StreamServer::write_trace(std::ostream& out, const std::vector<FrameTrace>& traces) {
+  out << "session,frame,capture_ns,arrived_ns,received_ns,solve_start_ns,solve_end_ns,sent_ns\n";
+  for (const FrameTrace& t : traces)
+    out << fmt::format("{},{},{},{},{},{},{},{}\n", t.session, t.frame, t.capture_ns, t.arrived_ns, t.received_ns,
+                       t.solve_start_ns, t.solve_end_ns, t.sent_ns);
 }
 
 void StreamServer::run() {
@@ -438,17 +463,18 @@ void StreamServer::run() {
     Endpoint from;
     // 50 ms: how quickly a stop request or a deadline is noticed (and, with
     // --ws, the longest a browser's handshake waits while no frames come).
-    const long n = socket_.receive(buf, from, ws_ ? 20 : 50);
+    Clock::time_point arrived;
+    const long n = socket_.receive(buf, from, ws_ ? 20 : 50, &arrived);
     if (n < 0) continue;
     last_datagram = Clock::now();
     any_datagram = true;
-    ingest(std::span(buf.data(), static_cast<std::size_t>(n)), from, last_datagram);
+    ingest(std::span(buf.data(), static_cast<std::size_t>(n)), from, last_datagram, arrived);
     if (options_.mode == SolveMode::batch) {
       // Take whatever else is already waiting, then solve it all at once.
       while (pending_.size() < static_cast<std::size_t>(options_.max_batch)) {
-        const long m = socket_.receive(buf, from, 0);
+        const long m = socket_.receive(buf, from, 0, &arrived);
         if (m < 0) break;
-        ingest(std::span(buf.data(), static_cast<std::size_t>(m)), from, Clock::now());
+        ingest(std::span(buf.data(), static_cast<std::size_t>(m)), from, Clock::now(), arrived);
       }
     }
     solve_pending();

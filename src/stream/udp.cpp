@@ -7,6 +7,9 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <time.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -57,6 +60,10 @@ UdpSocket::UdpSocket(const Endpoint& local, int receive_buffer_bytes) {
   if (fd_ < 0) throw Error(fmt::format("udp: socket(): {}", std::strerror(errno)));
   if (receive_buffer_bytes > 0)
     ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer_bytes, sizeof receive_buffer_bytes);
+  // Kernel arrival times for the latency breakdown; a kernel without them
+  // leaves receive() reporting the return time instead.
+  const int on = 1;
+  ::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
   if (::bind(fd_, reinterpret_cast<const sockaddr*>(&local.addr), sizeof local.addr) != 0) {
     const int err = errno;
     ::close(fd_);
@@ -82,7 +89,21 @@ bool UdpSocket::send_to(std::span<const std::uint8_t> data, const Endpoint& to) 
   return n == static_cast<ssize_t>(data.size());
 }
 
-long UdpSocket::receive(std::span<std::uint8_t> data, Endpoint& from, int timeout_ms) {
+namespace {
+// SO_TIMESTAMPNS is CLOCK_REALTIME; the latencies are on the steady clock
+// (CLOCK_MONOTONIC), which other processes on the host share.
+std::chrono::steady_clock::time_point realtime_to_steady(const timespec& ts) {
+  timespec real{};
+  ::clock_gettime(CLOCK_REALTIME, &real);
+  const auto mono_now = std::chrono::steady_clock::now();
+  const std::int64_t age_ns = (static_cast<std::int64_t>(real.tv_sec) - ts.tv_sec) * 1000000000ll +
+                              (static_cast<std::int64_t>(real.tv_nsec) - ts.tv_nsec);
+  return mono_now - std::chrono::nanoseconds(std::max<std::int64_t>(0, age_ns));
+}
+}  // namespace
+
+long UdpSocket::receive(std::span<std::uint8_t> data, Endpoint& from, int timeout_ms,
+                        std::chrono::steady_clock::time_point* arrived) {
   for (;;) {
     pollfd p{fd_, POLLIN, 0};
     const int rc = ::poll(&p, 1, timeout_ms);
@@ -91,17 +112,37 @@ long UdpSocket::receive(std::span<std::uint8_t> data, Endpoint& from, int timeou
       if (errno == EINTR) return -1;
       throw Error(fmt::format("udp: poll(): {}", std::strerror(errno)));
     }
-    socklen_t len = sizeof from.addr;
-    const ssize_t n = ::recvfrom(fd_, data.data(), data.size(), MSG_DONTWAIT,
-                                 reinterpret_cast<sockaddr*>(&from.addr), &len);
-    if (n >= 0) return static_cast<long>(n);
+    iovec iov{data.data(), data.size()};
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec))];
+    msghdr msg{};
+    msg.msg_name = &from.addr;
+    msg.msg_namelen = sizeof from.addr;
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof control;
+    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
+    if (n >= 0) {
+      if (arrived) {
+        *arrived = std::chrono::steady_clock::now();
+        for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+          if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+            timespec ts{};
+            std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+            *arrived = std::min(*arrived, realtime_to_steady(ts));
+          }
+        }
+      }
+      // recvfrom() semantics: a datagram larger than the buffer is cut to it.
+      return static_cast<long>(std::min<std::size_t>(static_cast<std::size_t>(n), data.size()));
+    }
     // ECONNREFUSED: an ICMP error for an earlier send (the peer went away).
     if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ECONNREFUSED) {
       if (timeout_ms == 0) return -1;
       continue;
     }
     if (errno == EINTR) return -1;
-    throw Error(fmt::format("udp: recvfrom(): {}", std::strerror(errno)));
+    throw Error(fmt::format("udp: recvmsg(): {}", std::strerror(errno)));
   }
 }
 

@@ -3,6 +3,7 @@
 // give one clear error.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "openmocap/core/file.hpp"
@@ -96,6 +97,24 @@ TEST(CliServe, LoopsATakeFile) {
   EXPECT_EQ(c["lost"], 0);
   EXPECT_EQ(s["counters"]["solved"], 100);
   EXPECT_EQ(c["source"], take.string());
+}
+
+TEST(CliServe, TraceFilesHaveOneLinePerResult) {
+  auto dir = test::temp_dir("cli_serve_trace");
+  auto r = serve_and_stream(dir, "--trace " + quote(dir / "serve.csv"),
+                            "--rate 200 --frames 50 --drain 0.3 --trace " + quote(dir / "client.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json c = json::parse(read_file(dir / "client.json"));
+  ASSERT_EQ(c["results"], 50);
+  EXPECT_EQ(c["receive_wait"]["count"], 50);
+  const json s = json::parse(read_file(dir / "serve.json"));
+  EXPECT_EQ(s["queue"]["count"], 50);
+  auto lines = [](const std::string& text) { return std::count(text.begin(), text.end(), '\n'); };
+  const std::string sc = read_file(dir / "serve.csv"), cc = read_file(dir / "client.csv");
+  EXPECT_EQ(lines(sc), 51) << sc.substr(0, 200);
+  EXPECT_EQ(lines(cc), 51) << cc.substr(0, 200);
+  EXPECT_EQ(sc.rfind("session,frame,", 0), 0u);
+  EXPECT_EQ(cc.rfind("frame,scheduled_ns,", 0), 0u);
 }
 
 TEST(CliServe, BadAddressIsOneClearError) {

@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
+#include <sstream>
 #include <numeric>
 #include <random>
 #include <thread>
@@ -382,6 +384,78 @@ TEST(StreamServer, ClientGetsAResultForEveryFrameTheServerDidNotCountAsDropped) 
   EXPECT_EQ(rep.unexpected, 0);
   EXPECT_EQ(rep.e2e.count, rep.results);
   EXPECT_GT(rep.e2e.p50_ms, 0.0);
+}
+
+// The per-stage times (kernel arrival, read, solve, send) are kept for every
+// answered frame, in causal order, on one clock that client and server share.
+TEST(StreamServer, StageTimesOfEveryResultAreOrderedOnBothSides) {
+  REQUIRE_MODEL();
+  std::atomic<bool> stop{false};
+  ServerOptions o;
+  o.bind = "127.0.0.1:0";
+  o.stop = &stop;
+  o.trace = true;
+  StreamServer server(model, o);
+  std::thread th([&] { server.run(); });
+  ClientOptions co;
+  co.target = server.local().to_string();
+  co.rate_hz = 200;
+  co.max_frames = 40;
+  co.drain_s = 0.3;
+  co.trace = true;
+  ClientReport rep;
+  try {
+    rep = run_client(FrameSource::synthetic(model.config(), 20, 200.0, 0.1, 3), co);
+  } catch (...) {
+    stop = true;
+    th.join();
+    throw;
+  }
+  stop = true;
+  th.join();
+  ASSERT_EQ(rep.results, 40);
+  ASSERT_EQ(rep.trace.size(), 40u);
+  EXPECT_EQ(rep.receive_wait.count, 40);
+  const ServerSummary sum = server.summary();
+  EXPECT_EQ(sum.queue.count, 40);
+  const auto& st = server.traces();
+  ASSERT_EQ(st.size(), 40u);
+  std::map<std::uint64_t, FrameTrace> by_frame;
+  for (const FrameTrace& t : st) {
+    EXPECT_LE(t.arrived_ns, t.received_ns);
+    EXPECT_LE(t.received_ns, t.solve_start_ns);
+    EXPECT_LT(t.solve_start_ns, t.solve_end_ns);
+    EXPECT_LE(t.solve_end_ns, t.sent_ns);
+    by_frame[t.frame] = t;
+  }
+  ASSERT_EQ(by_frame.size(), 40u);
+  for (const ClientFrameTrace& c : rep.trace) {
+    ASSERT_TRUE(by_frame.count(c.frame)) << c.frame;
+    const FrameTrace& t = by_frame[c.frame];
+    EXPECT_EQ(static_cast<std::int64_t>(t.capture_ns), c.scheduled_ns);
+    EXPECT_LE(c.scheduled_ns, c.sent_ns);
+    EXPECT_LE(c.sent_ns, t.arrived_ns);       // the FRAME left before the server's kernel had it
+    EXPECT_LE(t.solve_end_ns, c.arrived_ns);  // and the RESULT came after its solve
+    EXPECT_LE(c.arrived_ns, c.read_ns);
+    EXPECT_EQ(c.server_latency_ns > 0, true);
+  }
+  std::ostringstream csv_server, csv_client;
+  StreamServer::write_trace(csv_server, st);
+  rep.write_trace(csv_client);
+  auto lines = [](const std::string& text) { return std::count(text.begin(), text.end(), '\n'); };
+  EXPECT_EQ(lines(csv_server.str()), 41);
+  EXPECT_EQ(lines(csv_client.str()), 41);
+  EXPECT_EQ(csv_server.str().rfind("session,frame,capture_ns,arrived_ns,received_ns,", 0), 0u);
+  EXPECT_EQ(csv_client.str().rfind("frame,scheduled_ns,sent_ns,arrived_ns,read_ns,", 0), 0u);
+}
+
+// Without trace the server keeps no per-frame records beyond the latencies.
+TEST(StreamServer, NoTraceUnlessAsked) {
+  REQUIRE_MODEL();
+  ServerOptions o;
+  o.bind = "127.0.0.1:0";
+  StreamServer server(model, o);
+  EXPECT_TRUE(server.traces().empty());
 }
 
 }  // namespace

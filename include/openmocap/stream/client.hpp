@@ -55,6 +55,19 @@ struct ClientOptions {
   std::ostream* log = nullptr;
   /// Called on the receive thread for every RESULT (tests).
   std::function<void(const Result&)> on_result;
+  /// Keep a ClientFrameTrace per RESULT (ClientReport::trace).
+  bool trace = false;
+};
+
+/// Stage times of one answered frame, ns on the steady clock (as
+/// FrameTrace on the server: the two join on frame).
+struct ClientFrameTrace {
+  std::uint64_t frame = 0;
+  std::int64_t scheduled_ns = 0;  ///< the capture timestamp sent
+  std::int64_t sent_ns = 0;       ///< just before sendto() (0: unknown)
+  std::int64_t arrived_ns = 0;    ///< kernel queued the RESULT (SO_TIMESTAMPNS)
+  std::int64_t read_ns = 0;       ///< the receive thread read it
+  std::uint32_t server_latency_ns = 0;
 };
 
 struct ClientReport {
@@ -78,9 +91,13 @@ struct ClientReport {
   LatencySummary send_to_result;    ///< actual FRAME send -> RESULT received (no pacing lag)
   LatencySummary server;            ///< the server's receive -> sent, from RESULTs
   LatencySummary send_lag;          ///< pacing: actual send - scheduled time
+  LatencySummary receive_wait;      ///< RESULT kernel arrival -> read by the receive thread
+  std::vector<ClientFrameTrace> trace;  ///< ClientOptions::trace, in arrival order
   std::optional<Stats> server_stats;
   Json to_json() const;
   std::string to_text() const;
+  /// CSV of `trace`: a header line, then one line per RESULT.
+  void write_trace(std::ostream& out) const;
 };
 
 ClientReport run_client(const FrameSource& source, const ClientOptions& options);

@@ -58,6 +58,22 @@ struct ServerOptions {
   /// At most this many "result" messages per second (0 = every frame); the
   /// frames in between are counted as ws_throttled, not sent.
   double ws_max_rate = 60.0;
+  /// Keep a FrameTrace per solved frame (write_trace), for the latency
+  /// breakdown of a benchmark; off: nothing per frame beyond two u32s.
+  bool trace = false;
+};
+
+/// Stage times of one solved frame, ns on the steady clock (CLOCK_MONOTONIC,
+/// shared by every process of the host, so a client's trace joins on
+/// session + frame).
+struct FrameTrace {
+  std::uint32_t session = 0;
+  std::uint64_t frame = 0;
+  std::uint64_t capture_ns = 0;      ///< the client's capture timestamp (its clock)
+  std::int64_t arrived_ns = 0;       ///< kernel queued the datagram (SO_TIMESTAMPNS)
+  std::int64_t received_ns = 0;      ///< the server read it
+  std::int64_t solve_start_ns = 0, solve_end_ns = 0;
+  std::int64_t sent_ns = 0;          ///< RESULT sendto() returned
 };
 
 /// WebSocket side counters (ServerSummary::to_json "websocket").
@@ -80,6 +96,7 @@ struct ServerSummary {
   std::array<std::uint64_t, stat_count> counters{};
   std::array<std::uint64_t, kDecodeErrorCount> malformed_by_kind{};
   LatencySummary latency;        ///< receive -> RESULT sent
+  LatencySummary queue;          ///< kernel arrival -> receive (the wait to be read)
   LatencySummary solve;          ///< solver time per frame
   double seconds = 0;            ///< first to last solved frame
   double frames_per_s = 0;       ///< solved frames / seconds
@@ -106,7 +123,9 @@ class StreamServer {
 
   /// Classifies one datagram and queues an accepted FRAME; replies that are
   /// not RESULTs (MODEL_INFO, LABELS_REQUEST, STATS) are sent at once.
-  void ingest(std::span<const std::uint8_t> datagram, const Endpoint& from, Clock::time_point received);
+  /// `arrived`: when the kernel queued it (default: `received`).
+  void ingest(std::span<const std::uint8_t> datagram, const Endpoint& from, Clock::time_point received,
+              Clock::time_point arrived = {});
   /// Solves the queued frames (in frame order per session) and sends their
   /// RESULTs. Returns how many were solved.
   int solve_pending();
@@ -116,6 +135,10 @@ class StreamServer {
   ServerSummary summary() const;
   /// One line of the current counters (the periodic stderr line).
   std::string stats_line() const;
+  /// The per-frame stage times (ServerOptions::trace), in solve order.
+  const std::vector<FrameTrace>& traces() const { return traces_; }
+  /// CSV: a header line, then one line per FrameTrace (docs/FORMATS.md).
+  static void write_trace(std::ostream& out, const std::vector<FrameTrace>& traces);
 
  private:
   struct Session {
@@ -139,7 +162,7 @@ class StreamServer {
   struct Pending {
     std::uint32_t session;
     std::uint64_t frame, capture_time_ns;
-    Clock::time_point received;
+    Clock::time_point received, arrived;
     bool out_of_order;
     Endpoint reply;    ///< where its RESULT goes
     std::size_t slot;  ///< index into pending_markers_ / pending_visible_ (K each)
@@ -148,10 +171,11 @@ class StreamServer {
   Session& session(std::uint32_t id);
   bool seen(Session& s, std::uint64_t frame);  ///< marks it; true if it was already
   void on_labels(const Labels& m, const Endpoint& from);
-  void on_frame(const Frame& m, const Endpoint& from, Clock::time_point received);
+  void on_frame(const Frame& m, const Endpoint& from, Clock::time_point received, Clock::time_point arrived);
   void send(const std::vector<std::uint8_t>& packet, const Endpoint& to);
   const Endpoint& reply_endpoint(const Session& s) const;
-  void send_result(const Pending& p, const SolverModel::Output& out, std::uint32_t solve_ns);
+  void send_result(const Pending& p, const SolverModel::Output& out, std::uint32_t solve_ns,
+                   Clock::time_point solve_start, Clock::time_point solve_end);
 
   void broadcast_ws(const Pending& p, const SolverModel::Output& out);
 
@@ -176,7 +200,8 @@ class StreamServer {
   std::vector<std::uint8_t> batch_visible_;
   std::vector<std::uint8_t> packet_;
   Result result_;
-  std::vector<std::uint32_t> latency_ns_, solve_ns_;
+  std::vector<std::uint32_t> latency_ns_, solve_ns_, queue_ns_;
+  std::vector<FrameTrace> traces_;
   std::uint64_t solve_calls_ = 0;
   bool any_solved_ = false;
   Clock::time_point first_solved_{}, last_solved_{};

@@ -3,6 +3,7 @@
 // client need (bind, send to an address, receive with a timeout), no more.
 #include <netinet/in.h>
 
+#include <chrono>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -40,7 +41,12 @@ class UdpSocket {
   /// interruption (EINTR); `data` must
   /// hold kMaxPacketSize + 1 bytes so that an oversized datagram is seen as
   /// such (its size is then the truncated buffer size).
-  long receive(std::span<std::uint8_t> data, Endpoint& from, int timeout_ms);
+  /// `arrived` (optional) gets the time the kernel queued the datagram
+  /// (SO_TIMESTAMPNS, moved onto the steady clock), so that the wait between
+  /// arrival and this call can be told from the caller's own work; it is the
+  /// time of the return when the kernel gave no timestamp.
+  long receive(std::span<std::uint8_t> data, Endpoint& from, int timeout_ms,
+               std::chrono::steady_clock::time_point* arrived = nullptr);
   int fd() const { return fd_; }
 
  private:
