@@ -11,6 +11,7 @@
 #include "openmocap/baselines/ik_solver.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
+#include "chain_fk.hpp"
 
 namespace omc {
 namespace {
@@ -30,20 +31,11 @@ struct CalibMarker {
   template <typename T>
   bool operator()(T const* const* p, T* r) const {
     const int d = static_cast<int>(template_offsets.size());
-    T t[3] = {p[0][0], p[0][1], p[0][2]};
-    T W[4] = {T(1), T(0), T(0), T(0)};
-    for (int i = 0; i < d; ++i) {
-      if (i > 0) {
-        const T s = p[1 + d + (i - 1)][0];
-        const T o[3] = {s * template_offsets[i].x(), s * template_offsets[i].y(), s * template_offsets[i].z()};
-        T ro[3];
-        ceres::UnitQuaternionRotatePoint(W, o, ro);
-        for (int a = 0; a < 3; ++a) t[a] += ro[a];
-      }
-      T Wn[4];
-      ceres::QuaternionProduct(W, p[1 + i], Wn);
-      for (int a = 0; a < 4; ++a) W[a] = Wn[a];
-    }
+    T t[3] = {p[0][0], p[0][1], p[0][2]}, W[4];
+    baselines_detail::chain_fk(p + 1, d, t, W, [&](int i, T* o) {
+      const T s = p[1 + d + (i - 1)][0];
+      for (int a = 0; a < 3; ++a) o[a] = s * template_offsets[i][a];
+    });
     const T* mo = p[1 + d + (d - 1)];
     T ro[3];
     ceres::UnitQuaternionRotatePoint(W, mo, ro);

@@ -12,6 +12,7 @@
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/rigid.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
+#include "chain_fk.hpp"
 
 namespace omc {
 namespace {
@@ -30,20 +31,10 @@ struct MarkerFk {
 
   template <typename T>
   bool operator()(T const* const* p, T* r) const {
-    T t[3] = {p[0][0], p[0][1], p[0][2]};
-    T W[4] = {T(1), T(0), T(0), T(0)};
-    const int d = static_cast<int>(chain_offsets.size());
-    for (int i = 0; i < d; ++i) {
-      if (i > 0) {
-        const T o[3] = {T(chain_offsets[i].x()), T(chain_offsets[i].y()), T(chain_offsets[i].z())};
-        T ro[3];
-        ceres::UnitQuaternionRotatePoint(W, o, ro);
-        for (int a = 0; a < 3; ++a) t[a] += ro[a];
-      }
-      T Wn[4];
-      ceres::QuaternionProduct(W, p[1 + i], Wn);
-      for (int a = 0; a < 4; ++a) W[a] = Wn[a];
-    }
+    T t[3] = {p[0][0], p[0][1], p[0][2]}, W[4];
+    baselines_detail::chain_fk(p + 1, static_cast<int>(chain_offsets.size()), t, W, [&](int i, T* o) {
+      for (int a = 0; a < 3; ++a) o[a] = T(chain_offsets[i][a]);
+    });
     const T o[3] = {T(marker_offset.x()), T(marker_offset.y()), T(marker_offset.z())};
     T ro[3];
     ceres::UnitQuaternionRotatePoint(W, o, ro);
