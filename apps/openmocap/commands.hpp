@@ -13,6 +13,7 @@ Runner register_demo(CLI::App& app);
 Runner register_convert(CLI::App& app);
 Runner register_stats(CLI::App& app);
 Runner register_synth(CLI::App& app);
+Runner register_remask(CLI::App& app);       // cmd_remask.cpp (derived occlusion: random-only, real gaps)
 Runner register_layouts(CLI::App& app);
 Runner register_train(CLI::App& app);
 Runner register_eval(CLI::App& app);
@@ -21,5 +22,6 @@ Runner register_view(CLI::App& app);         // cmd_view.cpp (viewer page)
 Runner register_serve(CLI::App& app);        // cmd_serve.cpp (live UDP solving)
 Runner register_stream_client(CLI::App& app);  // cmd_stream_client.cpp (client / load generator)
 Runner register_ik(CLI::App& app);           // cmd_ik.cpp (Ceres IK baseline)
+Runner register_compare(CLI::App& app);      // cmd_compare.cpp (tables of every method)
 
 }  // namespace omc::cli

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   add(&omc::cli::register_convert);
   add(&omc::cli::register_stats);
   add(&omc::cli::register_synth);
+  add(&omc::cli::register_remask);
   add(&omc::cli::register_layouts);
   add(&omc::cli::register_train);
   add(&omc::cli::register_eval);
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   add(&omc::cli::register_serve);
   add(&omc::cli::register_stream_client);
   add(&omc::cli::register_ik);
+  add(&omc::cli::register_compare);
 
   try {
     app.parse(argc, argv);
