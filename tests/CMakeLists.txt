@@ -1,4 +1,4 @@
-add_library(omc_test_support STATIC support/test_data.cpp)
+add_library(omc_test_support STATIC support/test_data.cpp support/ws_test_client.cpp)
 target_include_directories(omc_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/support")
 target_link_libraries(omc_test_support PUBLIC omc_core GTest::gtest)
 target_compile_definitions(omc_test_support PRIVATE

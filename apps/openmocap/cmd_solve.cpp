@@ -12,6 +12,7 @@
 #include "openmocap/core/json.hpp"
 #include "openmocap/io/bvh.hpp"
 #include "openmocap/solver/take_solve.hpp"
+#include "openmocap/take/exports.hpp"
 #include "openmocap/take/take_pipeline.hpp"
 
 namespace omc::cli {
@@ -50,7 +51,9 @@ Runner register_solve(CLI::App& app) {
   sub->add_option("--min-matched", min_matched, "Fraction of the model's markers the take must have")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--batch", batch, "Frames per network batch")->check(CLI::PositiveNumber);
-  sub->add_option("--mesh", mesh, "glTF/glb: skinned body mesh: none (default), procedural, makehuman")
+  sub->add_option("--mesh", mesh,
+                  "Skinned body mesh in the glTF/glb and the JSON (for `openmocap view`): none (default), procedural, "
+                  "makehuman")
       ->check(CLI::IsMember({"none", "procedural", "makehuman"}));
   sub->add_option("--makehuman", makehuman_dir, "MakeHuman assets folder for --mesh makehuman (default: shared data)");
   return [] {
@@ -60,15 +63,7 @@ Runner register_solve(CLI::App& app) {
     if (!fs::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "solve: no solver model here (model.json + model.npz); pass --model");
     // The body first: missing MakeHuman assets fail before any solving.
-    std::shared_ptr<const BodyInstance> body;
-    if (mesh != "none") {
-      BodyOptions bo;
-      bo.makehuman_dir = makehuman_dir.empty() ? default_makehuman_dir() : fs::path(makehuman_dir);
-      if (mesh == "makehuman" && !makehuman_available(bo.makehuman_dir))
-        throw Error::in_file(bo.makehuman_dir.string(),
-                             "solve --mesh makehuman: MakeHuman assets not found in this folder (pass --makehuman DIR)");
-      body = make_body(mesh == "makehuman" ? BodyKind::MakeHuman : BodyKind::Procedural, bo)->build();
-    }
+    const std::shared_ptr<const BodyInstance> body = mesh_body(mesh, makehuman_dir, "solve");
     const SolverModel m = SolverModel::load(dir);
     TakeRunOptions o;
     o.gltf.body = body;

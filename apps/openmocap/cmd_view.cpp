@@ -11,13 +11,14 @@
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/core/json.hpp"
+#include "openmocap/take/exports.hpp"
 #include "openmocap/take/viewer_page.hpp"
 
 namespace omc::cli {
 
 Runner register_view(CLI::App& app) {
   auto* sub = app.add_subcommand("view", "Write a self-contained HTML viewer page (three.js) for a solve result");
-  static std::string input, out, title, rig, live;
+  static std::string input, out, title, rig, live, mesh = "auto", makehuman_dir;
   static double shift_threshold = 0.03;
   sub->add_option("result", input, "Solve result: the JSON written by `openmocap solve` / `openmocap demo`");
   sub->add_option("--live", live,
@@ -29,6 +30,11 @@ Runner register_view(CLI::App& app) {
                   "Metres: an input marker farther than this from its reconstruction is shown as shifted (default 0.03)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--rig", rig, "Show the cameras of a rig: a rig JSON file or a preset name (assets/rigs)");
+  sub->add_option("--mesh", mesh,
+                  "Body mesh: auto (default: the result's own, from `solve --mesh`), none, procedural, makehuman "
+                  "(built here, bound to the result's joints)")
+      ->check(CLI::IsMember({"auto", "none", "procedural", "makehuman"}));
+  sub->add_option("--makehuman", makehuman_dir, "MakeHuman assets folder for --mesh makehuman (default: shared data)");
   return [] {
     namespace fs = std::filesystem;
     // Before any work: a build without the bundle cannot write a page at all.
@@ -38,6 +44,7 @@ Runner register_view(CLI::App& app) {
     if (!live.empty()) {
       if (!input.empty()) throw Error("view: give either a RESULT file or --live URL, not both");
       if (!rig.empty()) throw Error("view --live: --rig is not supported for live pages");
+      if (mesh != "auto" && mesh != "none") throw Error("view --live: --mesh is not supported for live pages");
       ViewerPageOptions o;
       o.title = title;
       o.shift_threshold = shift_threshold;
@@ -52,7 +59,23 @@ Runner register_view(CLI::App& app) {
     if (input.empty()) throw Error("view: a RESULT file (or --live URL) is required");
     if (fs::path(input).extension() == ".npz")
       throw Error::in_file(input, "view reads the JSON data of `openmocap solve` (--data-out FILE.json), not npz");
+    // The body first: missing MakeHuman assets fail before reading a long take.
+    const auto body = mesh == "auto" ? nullptr : mesh_body(mesh, makehuman_dir, "view");
     Json solution = load_json(input);
+    if (mesh != "auto" && solution.is_object()) {
+      if (!body) {
+        solution.erase("mesh");
+      } else {
+        if (!solution.contains("joint_names") || !solution["joint_names"].is_array())
+          throw Error::in_file(input, "not a complete solve result: missing key 'joint_names'");
+        std::vector<std::string> names;
+        for (const Json& n : solution["joint_names"]) {
+          if (!n.is_string()) throw Error::in_file(input, "key 'joint_names': an entry is not a string");
+          names.push_back(n.get<std::string>());
+        }
+        solution["mesh"] = body_mesh_json(*body, names, mesh);
+      }
+    }
     if (!rig.empty()) {
       fs::path rp = rig;
       if (!fs::exists(rp) && rp.extension().empty()) rp = assets_dir() / "rigs" / (rig + ".json");
@@ -70,9 +93,12 @@ Runner register_view(CLI::App& app) {
     if (page.has_parent_path()) fs::create_directories(page.parent_path());
     const std::string html = viewer_page_html(solution, o);
     write_file_atomic(page, html);
-    std::cout << fmt::format("wrote {} ({:.1f} MB, {} frames at {} Hz): open it in a browser, no network needed\n",
+    std::cout << fmt::format("wrote {} ({:.1f} MB, {} frames at {} Hz{}): open it in a browser, no network needed\n",
                              page.string(), html.size() / 1e6, solution["joints"].size(),
-                             solution["fps"].get<double>());
+                             solution["fps"].get<double>(),
+                             solution.contains("mesh") && solution["mesh"].is_object()
+                                 ? fmt::format(", {} body mesh", solution["mesh"].value("kind", std::string("a")))
+                                 : "");
     return 0;
   };
 }

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <sstream>
@@ -22,6 +23,7 @@
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/io/c3d_writer.hpp"
+#include "openmocap/take/viewer_page.hpp"
 
 namespace omc {
 
@@ -45,26 +47,11 @@ bool y_up(const std::string& up) {
 /// are the skeleton's joints and whose buffer 0 exists (see exports.hpp).
 void add_body_mesh(tinygltf::Model& model, const Skeleton& sk, const BodyInstance& body, const Mat3& C,
                    const fs::path& path) {
-  const int J = sk.size(), B = body.joint_count(), V = body.vertex_count(), T = body.triangle_count();
-  if (V == 0 || T == 0) throw Error::in_file(path.string(), "glTF: the body has no mesh");
-  if (static_cast<int>(body.rest_joints.size()) != B || static_cast<int>(body.weights.size()) != V ||
-      static_cast<int>(body.rest_normals.size()) != V)
-    throw Error::in_file(path.string(), "glTF: the body's rig, weights and mesh differ in size");
-  // Rig joint -> skeleton joint: same name, else the nearest bound ancestor, else the root.
-  std::vector<int> bound(B, -1), target(B, 0);
-  for (int b = 0; b < B; ++b)
-    if (auto j = sk.find(body.skeleton.name(b))) bound[b] = *j;
-  for (int b = 0; b < B; ++b) {
-    int a = b;
-    while (a >= 0 && bound[a] < 0) a = body.skeleton.parent(a);
-    target[b] = a >= 0 ? bound[a] : 0;
-  }
-  // Bind matrix of skin joint j: translation to the bound rig joint's rest position.
-  std::vector<int> rig_of(J, -1);
-  for (int b = 0; b < B; ++b)
-    if (bound[b] >= 0 && rig_of[bound[b]] < 0) rig_of[bound[b]] = b;
-  for (int b = 0; b < B; ++b)  // unbound rig joints take their target's bind
-    if (rig_of[target[b]] < 0) rig_of[target[b]] = b;
+  const int J = sk.size(), V = body.vertex_count(), T = body.triangle_count();
+  std::vector<std::string> names(J);
+  for (int j = 0; j < J; ++j) names[j] = sk.name(j);
+  const BodySkinBinding binding = bind_body_to_skeleton(names, body, path.string() + ": glTF");
+  const std::vector<int>& rig_of = binding.rig_of;
   auto& buf = model.buffers[0].data;
   auto put = [&](const void* p, size_t n) {
     const auto* c = static_cast<const unsigned char*>(p);
@@ -112,28 +99,9 @@ void add_body_mesh(tinygltf::Model& model, const Skeleton& sk, const BodyInstanc
   }
   const int normals =
       accessor(view(at, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, V);
-  // Influences remapped to skeleton joints (merged when two rig joints share one),
-  // top 4 by weight, renormalised.
   const bool wide = J > 256;
-  std::vector<std::array<std::uint16_t, 4>> vj(V);
-  std::vector<std::array<float, 4>> vw(V);
-  for (int i = 0; i < V; ++i) {
-    std::map<int, float> acc;
-    for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) {
-      const float w = body.weights.weights[i][k];
-      if (w > 0) acc[target[body.weights.joints[i][k]]] += w;
-    }
-    std::vector<std::pair<float, int>> top;
-    for (auto [j, w] : acc) top.push_back({w, j});
-    std::sort(top.begin(), top.end(), [](auto a, auto b) { return a.first > b.first || (a.first == b.first && a.second < b.second); });
-    if (top.size() > 4) top.resize(4);
-    float sum = 0;
-    for (auto& t : top) sum += t.first;
-    if (!(sum > 0)) top = {{1.f, target[body.vertex_dominant_joint.empty() ? 0 : body.vertex_dominant_joint[i]]}}, sum = 1;
-    vj[i] = {0, 0, 0, 0};
-    vw[i] = {0, 0, 0, 0};
-    for (size_t k = 0; k < top.size(); ++k) vj[i][k] = static_cast<std::uint16_t>(top[k].second), vw[i][k] = top[k].first / sum;
-  }
+  const auto& vj = binding.joints;
+  const auto& vw = binding.weights;
   at = buf.size();
   for (int i = 0; i < V; ++i)
     for (int k = 0; k < 4; ++k) {
@@ -200,6 +168,225 @@ void add_body_mesh(tinygltf::Model& model, const Skeleton& sk, const BodyInstanc
   model.scenes[0].nodes.push_back(static_cast<int>(model.nodes.size() - 1));
 }
 }  // namespace
+
+BodySkinBinding bind_body_to_skeleton(const std::vector<std::string>& joint_names, const BodyInstance& body,
+                                      const std::string& where) {
+  const int J = static_cast<int>(joint_names.size()), B = body.joint_count(), V = body.vertex_count();
+  if (V == 0 || body.triangle_count() == 0) throw Error(where + ": the body has no mesh");
+  if (J == 0) throw Error(where + ": no skeleton joints to bind the body to");
+  if (J > 65536) throw Error(where + ": too many skeleton joints for the skin");
+  if (static_cast<int>(body.rest_joints.size()) != B || static_cast<int>(body.weights.size()) != V ||
+      static_cast<int>(body.rest_normals.size()) != V)
+    throw Error(where + ": the body's rig, weights and mesh differ in size");
+  std::map<std::string, int> index;
+  for (int j = J - 1; j >= 0; --j) index[joint_names[j]] = j;  // the first of a repeated name
+  // Rig joint -> skeleton joint: same name, else the nearest bound ancestor, else the root.
+  std::vector<int> bound(B, -1), target(B, 0);
+  for (int b = 0; b < B; ++b)
+    if (auto it = index.find(body.skeleton.name(b)); it != index.end()) bound[b] = it->second;
+  for (int b = 0; b < B; ++b) {
+    int a = b;
+    while (a >= 0 && bound[a] < 0) a = body.skeleton.parent(a);
+    target[b] = a >= 0 ? bound[a] : 0;
+  }
+  BodySkinBinding r;
+  // Bind of skeleton joint j: the rest position of the rig joint bound to it.
+  r.rig_of.assign(J, -1);
+  for (int b = 0; b < B; ++b)
+    if (bound[b] >= 0 && r.rig_of[bound[b]] < 0) r.rig_of[bound[b]] = b;
+  for (int b = 0; b < B; ++b)  // unbound rig joints take their target's bind
+    if (r.rig_of[target[b]] < 0) r.rig_of[target[b]] = b;
+  // Influences remapped to skeleton joints (merged when two rig joints share
+  // one), top 4 by weight, renormalised.
+  r.joints.resize(V);
+  r.weights.resize(V);
+  for (int i = 0; i < V; ++i) {
+    std::map<int, float> acc;
+    for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) {
+      const float w = body.weights.weights[i][k];
+      if (w > 0) acc[target[body.weights.joints[i][k]]] += w;
+    }
+    std::vector<std::pair<float, int>> top;
+    for (auto [j, w] : acc) top.push_back({w, j});
+    std::sort(top.begin(), top.end(),
+              [](auto a, auto b) { return a.first > b.first || (a.first == b.first && a.second < b.second); });
+    if (top.size() > 4) top.resize(4);
+    float sum = 0;
+    for (auto& t : top) sum += t.first;
+    if (!(sum > 0))
+      top = {{1.f, target[body.vertex_dominant_joint.empty() ? 0 : body.vertex_dominant_joint[i]]}}, sum = 1;
+    r.joints[i] = {0, 0, 0, 0};
+    r.weights[i] = {0, 0, 0, 0};
+    for (size_t k = 0; k < top.size(); ++k)
+      r.joints[i][k] = static_cast<std::uint16_t>(top[k].second), r.weights[i][k] = top[k].first / sum;
+  }
+  return r;
+}
+
+namespace {
+template <typename T>
+void append_raw(std::string& out, const T& value) {
+  char b[sizeof(T)];
+  std::memcpy(b, &value, sizeof(T));
+  out.append(b, sizeof(T));
+}
+
+/// The bytes of a base64 key of `mesh`, checked to hold exactly `count` values of `width` bytes.
+std::string mesh_bytes(const Json& m, const char* key, size_t count, size_t width, const std::string& source) {
+  if (!m.contains(key) || !m[key].is_string())
+    throw Error::in_file(source, fmt::format("key 'mesh.{}' must be a base64 string", key));
+  const auto bytes = base64_decode(m[key].get<std::string>());
+  if (!bytes) throw Error::in_file(source, fmt::format("key 'mesh.{}' is not valid base64", key));
+  if (bytes->size() != count * width)
+    throw Error::in_file(source, fmt::format("key 'mesh.{}' holds {} bytes, expected {} ({} x {})", key,
+                                             bytes->size(), count * width, count, width));
+  return *bytes;
+}
+
+size_t mesh_count(const Json& m, const char* key, const std::string& source) {
+  if (!m.contains(key) || !m[key].is_number_integer() || m[key].get<long long>() <= 0)
+    throw Error::in_file(source, fmt::format("key 'mesh.{}' must be a positive integer", key));
+  return static_cast<size_t>(m[key].get<long long>());
+}
+}  // namespace
+
+std::shared_ptr<const BodyInstance> mesh_body(const std::string& kind, const fs::path& makehuman_dir,
+                                              const std::string& who) {
+  if (kind == "none") return nullptr;
+  if (kind != "procedural" && kind != "makehuman")
+    throw Error(who + " --mesh: expected none, procedural or makehuman (got '" + kind + "')");
+  BodyOptions bo;
+  bo.makehuman_dir = makehuman_dir.empty() ? default_makehuman_dir() : makehuman_dir;
+  if (kind == "makehuman" && !makehuman_available(bo.makehuman_dir))
+    throw Error::in_file(bo.makehuman_dir.string(),
+                         who + " --mesh makehuman: MakeHuman assets not found in this folder (pass --makehuman DIR)");
+  return make_body(kind == "makehuman" ? BodyKind::MakeHuman : BodyKind::Procedural, bo)->build();
+}
+
+Json body_mesh_json(const BodyInstance& body, const std::vector<std::string>& joint_names, const std::string& kind) {
+  const BodySkinBinding b = bind_body_to_skeleton(joint_names, body, "mesh");
+  const int V = body.vertex_count(), T = body.triangle_count();
+  std::string pos, tri, sj, sw;
+  pos.reserve(static_cast<size_t>(V) * 12);
+  for (const Vec3f& v : body.rest_vertices) {
+    if (!v.allFinite()) throw Error("mesh: the body has a non-finite vertex");
+    for (int a = 0; a < 3; ++a) append_raw(pos, v[a]);
+  }
+  tri.reserve(static_cast<size_t>(T) * 12);
+  for (const auto& t : body.triangles)
+    for (int c : t) {
+      if (c < 0 || c >= V) throw Error("mesh: the body has a triangle index out of range");
+      append_raw(tri, static_cast<std::uint32_t>(c));
+    }
+  for (int i = 0; i < V; ++i)
+    for (int k = 0; k < 4; ++k) append_raw(sj, b.joints[i][k]), append_raw(sw, b.weights[i][k]);
+  Json bind = Json::array();
+  for (int r : b.rig_of) {
+    if (r < 0) {
+      bind.push_back(nullptr);
+      continue;
+    }
+    const Vec3& p = body.rest_joints[r];
+    bind.push_back({std::round(p.x() * 1e6) / 1e6, std::round(p.y() * 1e6) / 1e6, std::round(p.z() * 1e6) / 1e6});
+  }
+  return Json{{"format", "openmocap-body-mesh"},
+              {"version", 1},
+              {"kind", kind},
+              {"joint_names", joint_names},
+              {"vertices", V},
+              {"triangles", T},
+              {"positions", base64_encode(pos)},
+              {"indices", base64_encode(tri)},
+              {"skin_joints", base64_encode(sj)},
+              {"skin_weights", base64_encode(sw)},
+              {"bind", bind}};
+}
+
+BodyMeshData read_body_mesh_json(const Json& m, const std::string& source) {
+  auto fail = [&](const std::string& msg) { throw Error::in_file(source, msg); };
+  if (!m.is_object()) fail("key 'mesh' must be an object (the body mesh of `solve --mesh`)");
+  if (!m.contains("format") || m["format"] != "openmocap-body-mesh")
+    fail("key 'mesh.format' must be 'openmocap-body-mesh'");
+  BodyMeshData d;
+  d.kind = m.contains("kind") && m["kind"].is_string() ? m["kind"].get<std::string>() : "";
+  if (!m.contains("joint_names") || !m["joint_names"].is_array() || m["joint_names"].empty())
+    fail("key 'mesh.joint_names' must be a non-empty array of names");
+  for (const Json& n : m["joint_names"]) {
+    if (!n.is_string()) fail("key 'mesh.joint_names': an entry is not a string");
+    d.joint_names.push_back(n.get<std::string>());
+  }
+  const size_t J = d.joint_names.size();
+  const size_t V = mesh_count(m, "vertices", source), T = mesh_count(m, "triangles", source);
+  const std::string pos = mesh_bytes(m, "positions", V * 3, 4, source);
+  const std::string tri = mesh_bytes(m, "indices", T * 3, 4, source);
+  const std::string sj = mesh_bytes(m, "skin_joints", V * 4, 2, source);
+  const std::string sw = mesh_bytes(m, "skin_weights", V * 4, 4, source);
+  d.vertices.resize(V);
+  for (size_t i = 0; i < V; ++i) {
+    std::memcpy(d.vertices[i].data(), pos.data() + i * 12, 12);
+    if (!d.vertices[i].allFinite()) fail(fmt::format("key 'mesh.positions': vertex {} is not finite", i));
+  }
+  d.triangles.resize(T);
+  for (size_t t = 0; t < T; ++t) {
+    std::memcpy(d.triangles[t].data(), tri.data() + t * 12, 12);
+    for (std::uint32_t c : d.triangles[t])
+      if (c >= V) fail(fmt::format("key 'mesh.indices': triangle {} has vertex {} (of {})", t, c, V));
+  }
+  d.joints.resize(V);
+  d.weights.resize(V);
+  for (size_t i = 0; i < V; ++i) {
+    std::memcpy(d.joints[i].data(), sj.data() + i * 8, 8);
+    std::memcpy(d.weights[i].data(), sw.data() + i * 16, 16);
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      const float w = d.weights[i][k];
+      if (!std::isfinite(w) || w < 0) fail(fmt::format("key 'mesh.skin_weights': vertex {} has weight {}", i, w));
+      if (d.joints[i][k] >= J)
+        fail(fmt::format("key 'mesh.skin_joints': vertex {} has joint {} (of {})", i, d.joints[i][k], J));
+      sum += w;
+    }
+    if (std::abs(sum - 1.0) > 1e-3)
+      fail(fmt::format("key 'mesh.skin_weights': the weights of vertex {} sum to {}, not 1", i, sum));
+  }
+  if (!m.contains("bind") || !m["bind"].is_array() || m["bind"].size() != J)
+    fail(fmt::format("key 'mesh.bind' must have one entry per joint ({})", J));
+  d.bind.resize(J);
+  for (size_t j = 0; j < J; ++j) {
+    const Json& b = m["bind"][j];
+    if (b.is_null()) {
+      d.bind[j] = Vec3::Constant(NAN);
+      continue;
+    }
+    if (!b.is_array() || b.size() != 3 ||
+        !std::all_of(b.begin(), b.end(), [](const Json& x) { return x.is_number() && std::isfinite(x.get<double>()); }))
+      fail(fmt::format("key 'mesh.bind', joint {}: expected [x, y, z] or null", j));
+    d.bind[j] = Vec3(b[0].get<double>(), b[1].get<double>(), b[2].get<double>());
+  }
+  for (size_t i = 0; i < V; ++i)
+    for (int k = 0; k < 4; ++k)
+      if (d.weights[i][k] > 0 && !d.bind[d.joints[i][k]].allFinite())
+        fail(fmt::format("key 'mesh.bind': joint {} carries weight (vertex {}) but has no bind position",
+                         d.joints[i][k], i));
+  return d;
+}
+
+std::vector<Vec3f> skin_body_mesh(const BodyMeshData& mesh, const std::vector<Vec3>& positions,
+                                  const std::vector<Quat>& rotations) {
+  const size_t J = mesh.bind.size();
+  if (positions.size() != J || rotations.size() != J) throw Error("skin_body_mesh: one transform per joint needed");
+  std::vector<Vec3f> out(mesh.vertices.size());
+  for (size_t i = 0; i < out.size(); ++i) {
+    Vec3 x = Vec3::Zero();
+    for (int k = 0; k < 4; ++k) {
+      const float w = mesh.weights[i][k];
+      if (!(w > 0)) continue;
+      const int j = mesh.joints[i][k];
+      x += w * (rotations[j] * (mesh.vertices[i].cast<double>() - mesh.bind[j]) + positions[j]);
+    }
+    out[i] = x.cast<float>();
+  }
+  return out;
+}
 
 BvhWriteOptions bvh_write_options(const BvhExportOptions& o) {
   BvhWriteOptions w;

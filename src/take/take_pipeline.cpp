@@ -5,6 +5,7 @@
 
 #include <sstream>
 
+#include "openmocap/body/body.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/io/c3d_writer.hpp"
@@ -94,6 +95,8 @@ TakeRunResult run_take(const SolverModel& model, const TakeRunOptions& o) {
     j["first_frame"] = o.first;
     j["units"] = r.frame.units;
     j["up_axis"] = r.frame.up;
+    // The body of --mesh, for the viewer page (docs/FORMATS.md "Viewer page").
+    if (o.gltf.body) j["mesh"] = body_mesh_json(*o.gltf.body, c.joint_names, to_string(o.gltf.body->kind));
     save_json(out(".json"), j);
     r.written.push_back(out(".json"));
   }

@@ -13,6 +13,7 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "openmocap/take/exports.hpp"
 
 namespace omc {
 namespace {
@@ -48,16 +49,16 @@ void put_f32(std::string& bytes, double v) {
   bytes.append(b, 4);
 }
 
-/// [F][N][3] numbers into float32 bytes; a null point or coordinate is NaN
+/// [F][N][W] numbers into float32 bytes; a null point or coordinate is NaN
 /// (the solver writes null for a value it could not compute, the input for a
 /// missing marker).
-std::string pack_points(const Json& s, const char* key, size_t F, size_t N, const ViewerPageOptions& o) {
+std::string pack_values(const Json& s, const char* key, size_t F, size_t N, size_t W, const ViewerPageOptions& o) {
   const Json& a = required(s, key, o);
   if (!a.is_array() || a.size() != F)
     fail(o, fmt::format("key '{}' must have one entry per frame ({}), has {}", key, F,
                         a.is_array() ? std::to_string(a.size()) : std::string("no array")));
   std::string bytes;
-  bytes.reserve(F * N * 12);
+  bytes.reserve(F * N * W * 4);
   for (size_t f = 0; f < F; ++f) {
     const Json& fr = a[f];
     if (!fr.is_array() || fr.size() != N)
@@ -66,12 +67,13 @@ std::string pack_points(const Json& s, const char* key, size_t F, size_t N, cons
     for (size_t n = 0; n < N; ++n) {
       const Json& p = fr[n];
       if (p.is_null()) {
-        for (int c = 0; c < 3; ++c) put_f32(bytes, NAN);
+        for (size_t c = 0; c < W; ++c) put_f32(bytes, NAN);
         continue;
       }
-      if (!p.is_array() || p.size() != 3)
-        fail(o, fmt::format("key '{}', frame {}, point {}: expected [x, y, z] or null", key, f, n));
-      for (int c = 0; c < 3; ++c) {
+      if (!p.is_array() || p.size() != W)
+        fail(o, fmt::format("key '{}', frame {}, point {}: expected {} or null", key, f, n,
+                            W == 3 ? "[x, y, z]" : "[w, x, y, z]"));
+      for (size_t c = 0; c < W; ++c) {
         if (p[c].is_number())
           put_f32(bytes, p[c].get<double>());
         else if (p[c].is_null())
@@ -82,6 +84,10 @@ std::string pack_points(const Json& s, const char* key, size_t F, size_t N, cons
     }
   }
   return bytes;
+}
+
+std::string pack_points(const Json& s, const char* key, size_t F, size_t N, const ViewerPageOptions& o) {
+  return pack_values(s, key, F, N, 3, o);
 }
 
 std::array<double, 3> vec3(const Json& v, const std::string& what, const ViewerPageOptions& o) {
@@ -164,6 +170,34 @@ std::string base64_encode(std::string_view bytes) {
     out += kAlphabet[v >> 12 & 63];
     out += kAlphabet[v >> 6 & 63];
     out += '=';
+  }
+  return out;
+}
+
+std::optional<std::string> base64_decode(std::string_view text) {
+  if (text.size() % 4 != 0) return std::nullopt;
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  std::string out;
+  out.reserve(text.size() / 4 * 3);
+  for (size_t i = 0; i < text.size(); i += 4) {
+    const bool last = i + 4 == text.size();
+    const int pad = last ? (text[i + 3] == '=') + (text[i + 2] == '=' && text[i + 3] == '=') : 0;
+    unsigned v = 0;
+    for (int k = 0; k < 4; ++k) {
+      const int d = k >= 4 - pad ? 0 : value(text[i + k]);
+      if (d < 0) return std::nullopt;
+      v = v << 6 | static_cast<unsigned>(d);
+    }
+    out += static_cast<char>(v >> 16 & 0xff);
+    if (pad < 2) out += static_cast<char>(v >> 8 & 0xff);
+    if (pad < 1) out += static_cast<char>(v & 0xff);
   }
   return out;
 }
@@ -291,6 +325,14 @@ Json viewer_page_data(const Json& s, const ViewerPageOptions& o) {
   if (s.contains("input_markers") && !s["input_markers"].is_null())
     d["input_markers"] = base64_encode(pack_points(s, "input_markers", F, K, o));
   d["cameras"] = s.contains("cameras") ? pack_cameras(s["cameras"], o) : Json::array();
+  if (s.contains("mesh") && !s["mesh"].is_null()) {
+    const BodyMeshData mesh = read_body_mesh_json(s["mesh"], o.source);
+    if (mesh.joint_names != joint_names)
+      fail(o, "key 'mesh.joint_names' differs from the result's 'joint_names' (a body mesh of another skeleton)");
+    d["mesh"] = s["mesh"];
+    // World rotations (w, x, y, z) per frame and joint: the mesh's skinning.
+    d["rotations"] = base64_encode(pack_values(s, "rotations", F, J, 4, o));
+  }
   return d;
 }
 

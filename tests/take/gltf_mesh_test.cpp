@@ -3,6 +3,10 @@
 // skinning the stored rest mesh with the glTF's own frame-0 node transforms and
 // inverse bind matrices reproduces the body module's LBS of the same pose.
 // The procedural body needs no files; MakeHuman only with the shared data.
+// The same body as the `mesh` field of the solve JSON / viewer page
+// (body_mesh_json): the same binding as the glTF, and skinning the field's
+// rest mesh with a frame's joints and world rotations (as the page packs
+// them) reproduces the body's LBS.
 #include <gtest/gtest.h>
 // The same configuration as src/take/exports.cpp (which holds the implementation).
 #define TINYGLTF_NO_STB_IMAGE
@@ -14,12 +18,15 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <iostream>
 #include <random>
 
 #include "openmocap/body/body.hpp"
 #include "openmocap/body/skinning.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
+#include "openmocap/core/file.hpp"
 #include "openmocap/take/exports.hpp"
+#include "openmocap/take/viewer_page.hpp"
 #include "test_data.hpp"
 
 namespace omc {
@@ -259,6 +266,150 @@ TEST(GltfMesh, MakeHumanBodyCountsAndWeights) {
   EXPECT_LT(c.max_weight_error, 1e-3);
 }
 
+std::vector<std::string> names_of(const Skeleton& sk) {
+  std::vector<std::string> n(sk.size());
+  for (int j = 0; j < sk.size(); ++j) n[j] = sk.name(j);
+  return n;
+}
+
+/// A solve result ("openmocap-solve", the keys the viewer reads) of `motion`
+/// on `sk`: joints and world rotations (w, x, y, z) from FK, no markers.
+Json solve_json_of(const Skeleton& sk, const Motion& motion) {
+  Json j = {{"format", "openmocap-solve"}, {"fps", motion.fps}, {"frames", motion.frames},
+            {"joint_names", names_of(sk)}, {"marker_names", Json::array()}};
+  Json parents = Json::array(), joints = Json::array(), rotations = Json::array(), markers = Json::array();
+  for (int b = 0; b < sk.size(); ++b) parents.push_back(sk.parent(b));
+  for (int f = 0; f < motion.frames; ++f) {
+    const Pose p = forward_kinematics(sk, motion, f);
+    Json jf = Json::array(), rf = Json::array();
+    for (int b = 0; b < sk.size(); ++b) {
+      jf.push_back({p.positions[b].x(), p.positions[b].y(), p.positions[b].z()});
+      const Quat& q = p.rotations[b];
+      rf.push_back({q.w(), q.x(), q.y(), q.z()});
+    }
+    joints.push_back(jf);
+    rotations.push_back(rf);
+    markers.push_back(Json::array());
+  }
+  j["parents"] = parents;
+  j["joints"] = joints;
+  j["rotations"] = rotations;
+  j["markers"] = markers;
+  return j;
+}
+
+std::vector<float> f32_of(const Json& b64) {
+  const auto bytes = base64_decode(b64.get<std::string>());
+  EXPECT_TRUE(bytes.has_value());
+  std::vector<float> v(bytes ? bytes->size() / 4 : 0);
+  if (bytes) std::memcpy(v.data(), bytes->data(), v.size() * 4);
+  return v;
+}
+
+TEST(BodyMeshJson, CountsWeightsAndTheSameBindingAsTheGltf) {
+  const auto body = make_body(BodyKind::Procedural)->build();
+  const Skeleton& sk = body->skeleton;
+  const int J = sk.size(), V = body->vertex_count(), T = body->triangle_count();
+  const Json mesh = body_mesh_json(*body, names_of(sk), "procedural");
+  EXPECT_EQ(mesh["format"], "openmocap-body-mesh");
+  EXPECT_EQ(mesh["kind"], "procedural");
+  EXPECT_EQ(mesh["vertices"], V);
+  EXPECT_EQ(mesh["triangles"], T);
+  EXPECT_EQ(mesh["bind"].size(), static_cast<size_t>(J));
+  const BodyMeshData d = read_body_mesh_json(mesh, "m.json");
+  ASSERT_EQ(static_cast<int>(d.vertices.size()), V);
+  ASSERT_EQ(static_cast<int>(d.triangles.size()), T);
+  ASSERT_EQ(static_cast<int>(d.bind.size()), J);
+  double max_sum_err = 0, max_rest_err = 0;
+  for (int i = 0; i < V; ++i) {
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_LT(d.joints[i][k], J);
+      EXPECT_GE(d.weights[i][k], 0.f);
+      sum += d.weights[i][k];
+    }
+    max_sum_err = std::max(max_sum_err, std::abs(sum - 1));
+    max_rest_err = std::max<double>(max_rest_err, (d.vertices[i] - body->rest_vertices[i]).norm());
+  }
+  EXPECT_LT(max_sum_err, 1e-5);
+  EXPECT_EQ(max_rest_err, 0.0) << "float32 rest positions are stored exactly";
+  for (int t = 0; t < T; ++t)
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(static_cast<int>(d.triangles[t][c]), body->triangles[t][c]);
+      EXPECT_LT(d.triangles[t][c], static_cast<std::uint32_t>(V));
+    }
+  // Same skeleton, same rig: every joint is bound at its own rest position.
+  for (int j = 0; j < J; ++j) EXPECT_LT((d.bind[j] - body->rest_joints[j]).norm(), 1e-6) << sk.name(j);
+  // The glTF of the same body carries the same influences (one binding for both).
+  const fs::path p = test::temp_dir("body_mesh_json") / "b.gltf";
+  GltfExportOptions o;
+  o.body = body;
+  export_gltf(p, sk, test_motion(sk, body->rest_joints[0], 2), o);
+  const tinygltf::Model m = load(p);
+  const auto& prim = m.meshes.at(0).primitives.at(0);
+  int differ = 0;
+  for (int i = 0; i < V; ++i) {
+    const auto w = element(m, prim.attributes.at("WEIGHTS_0"), i), jj = element(m, prim.attributes.at("JOINTS_0"), i);
+    for (int k = 0; k < 4; ++k) differ += w[k] != d.weights[i][k] || static_cast<int>(jj[k]) != d.joints[i][k];
+  }
+  EXPECT_EQ(differ, 0);
+}
+
+TEST(BodyMeshJson, ThePagesSkinningOfEachFrameEqualsTheBodysLbs) {
+  const auto body = make_body(BodyKind::Procedural)->build();
+  const Skeleton& sk = body->skeleton;
+  const int J = sk.size(), V = body->vertex_count(), F = 4;
+  const Motion motion = test_motion(sk, body->rest_joints[0], F);
+  Json solution = solve_json_of(sk, motion);
+  solution["mesh"] = body_mesh_json(*body, names_of(sk), "procedural");
+  // What `openmocap view` puts into the page: the mesh and the float32 joints and rotations.
+  ViewerPageOptions vo;
+  vo.source = "body.json";
+  const Json page = viewer_page_data(solution, vo);
+  ASSERT_TRUE(page.contains("mesh"));
+  ASSERT_TRUE(page.contains("rotations"));
+  const BodyMeshData d = read_body_mesh_json(page["mesh"], "page");
+  const std::vector<float> joints = f32_of(page["joints"]), rotations = f32_of(page["rotations"]);
+  ASSERT_EQ(joints.size(), static_cast<size_t>(F) * J * 3);
+  ASSERT_EQ(rotations.size(), static_cast<size_t>(F) * J * 4);
+  SkinWorkspace ws;
+  for (int f = 0; f < F; ++f) {
+    SCOPED_TRACE("frame " + std::to_string(f));
+    std::vector<Vec3> p(J);
+    std::vector<Quat> r(J);
+    for (int j = 0; j < J; ++j) {
+      const float* a = &joints[(static_cast<size_t>(f) * J + j) * 3];
+      const float* q = &rotations[(static_cast<size_t>(f) * J + j) * 4];
+      p[j] = Vec3(a[0], a[1], a[2]);
+      r[j] = Quat(q[0], q[1], q[2], q[3]).normalized();
+    }
+    const std::vector<Vec3f> x = skin_body_mesh(d, p, r);
+    skin(*body, forward_kinematics(sk, motion, f), ws);
+    double max_err = 0, max_moved = 0;
+    for (int i = 0; i < V; ++i) {
+      max_err = std::max<double>(max_err, (x[i] - ws.vertices[i]).norm());
+      max_moved = std::max<double>(max_moved, (ws.vertices[i] - body->rest_vertices[i]).norm());
+    }
+    EXPECT_GT(max_moved, 0.2) << "the pose must move the mesh for the check to mean anything";
+    // float32 joints and rotations: ~1e-6 m; a wrong bind or weight is cm-scale.
+    EXPECT_LT(max_err, 5e-4);
+  }
+}
+
+TEST(BodyMeshJson, MakeHumanMeshFieldSize) {
+  OMC_REQUIRE_DATA();
+  BodyOptions bo;
+  bo.makehuman_dir = test::data_path("body/makehuman");
+  ASSERT_TRUE(makehuman_available(bo.makehuman_dir)) << bo.makehuman_dir;
+  const auto body = make_body(BodyKind::MakeHuman, bo)->build();
+  const Json mesh = body_mesh_json(*body, names_of(body->skeleton), "makehuman");
+  const BodyMeshData d = read_body_mesh_json(mesh, "mh");
+  EXPECT_EQ(static_cast<int>(d.vertices.size()), body->vertex_count());
+  EXPECT_EQ(static_cast<int>(d.triangles.size()), body->triangle_count());
+  std::cout << "mesh field (makehuman): " << mesh.dump().size() << " bytes, " << d.vertices.size() << " vertices, "
+            << d.triangles.size() << " triangles\n";
+}
+
 TEST(GltfMesh, CliSolveWritesTheProceduralMeshAndRefusesMissingMakeHuman) {
   const fs::path dir = test::temp_dir("gltf_mesh_cli");
   const std::string cli = quote(test::cli_path());
@@ -267,7 +418,7 @@ TEST(GltfMesh, CliSolveWritesTheProceduralMeshAndRefusesMissingMakeHuman) {
   const fs::path markers = dir / "demo" / "markers.npz";
   ASSERT_TRUE(fs::exists(markers));
   r = test::run_command(cli + " solve " + quote(markers) + " --out-dir " + quote(dir / "out") +
-                        " --formats gltf --frames 20 --mesh procedural");
+                        " --formats gltf,json --frames 20 --mesh procedural");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const fs::path g = dir / "out" / "markers.gltf";
   ASSERT_TRUE(fs::exists(g)) << r.output;
@@ -278,11 +429,32 @@ TEST(GltfMesh, CliSolveWritesTheProceduralMeshAndRefusesMissingMakeHuman) {
   const SkinCheck c = check_skin(m, joints, body->vertex_count());
   EXPECT_EQ(joints, 31);
   EXPECT_LT(c.max_weight_error, 1e-3);
+  // The JSON carries the same body for the viewer.
+  const Json j = load_json(dir / "out" / "markers.json");
+  ASSERT_TRUE(j.contains("mesh")) << "solve --mesh puts the body into the JSON";
+  const BodyMeshData d = read_body_mesh_json(j["mesh"], "markers.json");
+  EXPECT_EQ(static_cast<int>(d.vertices.size()), body->vertex_count());
+  EXPECT_EQ(d.joint_names, j["joint_names"].get<std::vector<std::string>>());
+  std::cout << "mesh field (procedural): " << j["mesh"].dump().size() << " bytes\n";
   // Without --mesh: no mesh, as before.
   r = test::run_command(cli + " solve " + quote(markers) + " --out-dir " + quote(dir / "plain") +
-                        " --formats gltf --frames 5");
+                        " --formats gltf,json --frames 5");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(load(dir / "plain" / "markers.gltf").meshes.empty());
+  EXPECT_FALSE(load_json(dir / "plain" / "markers.json").contains("mesh"));
+  if (viewer_bundle_available()) {
+    // `view` inlines it; `--mesh none` drops it.
+    r = test::run_command(cli + " view " + quote(dir / "out" / "markers.json") + " --out " + quote(dir / "page.html"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("procedural body mesh"), std::string::npos) << r.output;
+    const std::string html = read_file(dir / "page.html");
+    EXPECT_NE(html.find("\"openmocap-body-mesh\""), std::string::npos);
+    std::cout << "page with the procedural body (20 frames): " << html.size() << " bytes\n";
+    r = test::run_command(cli + " view " + quote(dir / "out" / "markers.json") + " --mesh none --out " +
+                          quote(dir / "none.html"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(read_file(dir / "none.html").find("openmocap-body-mesh"), std::string::npos);
+  }
   // MakeHuman without its assets: one clear error naming the folder, exit 1.
   const fs::path none = dir / "no_makehuman_here";
   r = test::run_command(cli + " solve " + quote(markers) + " --out-dir " + quote(dir / "mh") +

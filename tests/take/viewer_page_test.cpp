@@ -6,34 +6,17 @@
 #include <cstring>
 
 #include "../viewer/tiny_solution.hpp"
+#include "openmocap/body/body.hpp"
 #include "openmocap/core/error.hpp"
+#include "openmocap/take/exports.hpp"
 
 namespace omc {
 namespace {
 
 std::string b64_decode(const std::string& s) {
-  auto val = [](char c) -> int {
-    if (c >= 'A' && c <= 'Z') return c - 'A';
-    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-    if (c >= '0' && c <= '9') return c - '0' + 52;
-    if (c == '+') return 62;
-    if (c == '/') return 63;
-    return -1;
-  };
-  std::string out;
-  unsigned buf = 0;
-  int bits = 0;
-  for (char c : s) {
-    const int v = val(c);
-    if (v < 0) break;
-    buf = buf << 6 | static_cast<unsigned>(v);
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out += static_cast<char>(buf >> bits & 0xff);
-    }
-  }
-  return out;
+  const auto bytes = base64_decode(s);
+  EXPECT_TRUE(bytes.has_value()) << s.substr(0, 40);
+  return bytes.value_or("");
 }
 
 std::vector<float> floats(const std::string& b64) {
@@ -69,6 +52,16 @@ TEST(ViewerPage, Base64MatchesRfc4648Vectors) {
   EXPECT_EQ(base64_encode("fooba"), "Zm9vYmE=");
   EXPECT_EQ(base64_encode("foobar"), "Zm9vYmFy");
   EXPECT_EQ(base64_encode(std::string("\xff\x00\x80", 3)), "/wCA");
+}
+
+TEST(ViewerPage, Base64DecodeInvertsEncodeAndRejectsJunk) {
+  for (const std::string& t : std::vector<std::string>{"", "f", "fo", "foo", "foob", "fooba", "foobar",
+                                                       std::string("\xff\x00\x80\x01", 4)})
+    EXPECT_EQ(base64_decode(base64_encode(t)), t);
+  EXPECT_FALSE(base64_decode("Zm9"));     // not a multiple of 4
+  EXPECT_FALSE(base64_decode("Zm9v!A=="));  // not the alphabet
+  EXPECT_FALSE(base64_decode("Z=9v"));    // padding inside
+  EXPECT_FALSE(base64_decode("Zm9vYg=a"));
 }
 
 TEST(ViewerPage, JsonEscapingKeepsScriptBlockClosedAndRoundTrips) {
@@ -230,6 +223,127 @@ TEST(ViewerPage, BadSolutionsNameTheFileAndThePlace) {
   o.shift_threshold = -1;
   EXPECT_NE(err(good).find("threshold"), std::string::npos);
   EXPECT_EQ(error_of([&] { viewer_page_data(good); }), "");
+}
+
+/// The tiny take with the procedural body bound to its 11 joints.
+Json tiny_with_mesh(int frames) {
+  Json s = test::tiny_solution(frames);
+  static const auto body = make_body(BodyKind::Procedural)->build();
+  s["mesh"] = body_mesh_json(*body, s["joint_names"].get<std::vector<std::string>>(), "procedural");
+  return s;
+}
+
+TEST(ViewerPage, MeshIsPassedOnWithTheRotations) {
+  const Json s = tiny_with_mesh(4);
+  const Json d = viewer_page_data(s);
+  ASSERT_TRUE(d.contains("mesh"));
+  EXPECT_EQ(d["mesh"], s["mesh"]);
+  const auto rot = floats(d["rotations"]);
+  ASSERT_EQ(rot.size(), 4u * 11 * 4);
+  EXPECT_EQ(rot[0], 1.f);  // (w, x, y, z) as in the result
+  EXPECT_EQ(rot[1], 0.f);
+  // A rig joint the tiny skeleton lacks (LeftForeArm) weighs on its ancestor (LeftArm).
+  const BodyMeshData m = read_body_mesh_json(d["mesh"], "t");
+  EXPECT_EQ(m.bind.size(), 11u);
+  // Without a mesh: no rotations either.
+  EXPECT_FALSE(viewer_page_data(test::tiny_solution(4)).contains("rotations"));
+}
+
+TEST(ViewerPage, MalformedMeshNamesTheFileAndTheKey) {
+  ViewerPageOptions o;
+  o.source = "take.json";
+  const Json good = tiny_with_mesh(3);
+  ASSERT_EQ(error_of([&] { viewer_page_data(good, o); }), "");
+  auto expect_err = [&](const Json& s, const std::string& key) {
+    const std::string e = error_of([&] { viewer_page_data(s, o); });
+    EXPECT_NE(e.find("take.json"), std::string::npos) << e;
+    EXPECT_NE(e.find(key), std::string::npos) << "expected '" << key << "' in: " << e;
+  };
+  // Rewrites the bytes of one base64 key.
+  auto with_bytes = [&](const char* key, auto edit) {
+    Json s = good;
+    std::string b = b64_decode(s["mesh"][key].get<std::string>());
+    edit(b);
+    s["mesh"][key] = base64_encode(b);
+    return s;
+  };
+  {
+    Json s = good;
+    s["mesh"] = "a body";
+    expect_err(s, "'mesh'");
+  }
+  {
+    Json s = good;
+    s["mesh"]["format"] = "glTF";
+    expect_err(s, "'mesh.format'");
+  }
+  {
+    Json s = good;
+    s["mesh"].erase("positions");
+    expect_err(s, "'mesh.positions'");
+  }
+  {
+    Json s = good;
+    s["mesh"]["indices"] = "not base64!";
+    expect_err(s, "'mesh.indices' is not valid base64");
+  }
+  expect_err(with_bytes("positions", [](std::string& b) { b.resize(b.size() - 12); }), "'mesh.positions' holds");
+  {
+    Json s = good;
+    s["mesh"]["vertices"] = -3;
+    expect_err(s, "'mesh.vertices'");
+  }
+  expect_err(with_bytes("indices",
+                        [](std::string& b) {
+                          const std::uint32_t big = 1u << 30;
+                          std::memcpy(b.data() + 4, &big, 4);
+                        }),
+             "'mesh.indices': triangle 0");
+  expect_err(with_bytes("positions",
+                        [](std::string& b) {
+                          const float nan = NAN;
+                          std::memcpy(b.data(), &nan, 4);
+                        }),
+             "'mesh.positions': vertex 0");
+  expect_err(with_bytes("skin_weights",
+                        [](std::string& b) {
+                          const float w = 0.5f;
+                          std::memcpy(b.data(), &w, 4);
+                          std::memcpy(b.data() + 4, &w, 4);
+                          std::memcpy(b.data() + 8, &w, 4);
+                        }),
+             "'mesh.skin_weights': the weights of vertex 0");
+  expect_err(with_bytes("skin_joints",
+                        [](std::string& b) {
+                          const std::uint16_t j = 11;
+                          std::memcpy(b.data(), &j, 2);
+                        }),
+             "'mesh.skin_joints': vertex 0 has joint 11");
+  {
+    Json s = good;
+    s["mesh"]["bind"].erase(0);
+    expect_err(s, "'mesh.bind'");
+  }
+  {
+    Json s = good;
+    s["mesh"]["bind"][0] = "x";
+    expect_err(s, "'mesh.bind', joint 0");
+  }
+  {
+    Json s = good;
+    s["mesh"]["joint_names"][1] = "Chest";
+    expect_err(s, "'mesh.joint_names' differs");
+  }
+  {
+    Json s = good;
+    s.erase("rotations");
+    expect_err(s, "missing key 'rotations'");
+  }
+  {
+    Json s = good;
+    s["rotations"][1][2] = {1.0, 0.0, 0.0};
+    expect_err(s, "'rotations', frame 1, point 2");
+  }
 }
 
 TEST(ViewerPage, PageInlinesBundleAndEscapedData) {

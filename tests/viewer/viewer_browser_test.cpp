@@ -19,7 +19,6 @@
 #include <cstdint>
 #include <iostream>
 #include <memory>
-#include <regex>
 #include <thread>
 #include <cstdlib>
 #include <filesystem>
@@ -31,7 +30,9 @@
 #include "openmocap/core/json.hpp"
 #include "openmocap/take/viewer_page.hpp"
 #include "test_data.hpp"
+#include "body_solution.hpp"
 #include "tiny_solution.hpp"
+#include "ws_test_client.hpp"
 
 namespace omc {
 namespace {
@@ -134,6 +135,20 @@ SceneStats scene_stats(const Image& img) {
   return s;
 }
 
+/// Pixels of the semi-transparent body colour (#e8b48e, lit, over the dark
+/// background): warm, red above green above blue. The bones are white, the
+/// grid and cameras blue-grey, visible markers green.
+long body_pixels(const Image& img) {
+  long n = 0;
+  for (int y = img.height / 8; y < img.height - 60; ++y)
+    for (int x = 0; x < img.width * 13 / 20; ++x) {
+      const auto* p = img.at(x, y);
+      const int r = p[0], g = p[1], b = p[2];
+      if (r > 70 && r > g + 8 && g > b + 4 && r > b + 25) ++n;
+    }
+  return n;
+}
+
 long pixels_differing(const Image& a, const Image& b) {
   long n = 0;
   for (int y = a.height / 8; y < a.height - 60; ++y)
@@ -149,24 +164,6 @@ std::string find_chromium() {
   for (const char* c : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
     if (fs::exists(c)) return c;
   return "";
-}
-
-std::string b64_decode(const std::string& s) {
-  std::string out;
-  unsigned buf = 0;
-  int bits = 0;
-  for (char c : s) {
-    int v = c >= 'A' && c <= 'Z' ? c - 'A' : c >= 'a' && c <= 'z' ? c - 'a' + 26 : c >= '0' && c <= '9' ? c - '0' + 52
-            : c == '+' ? 62 : c == '/' ? 63 : -1;
-    if (v < 0) break;
-    buf = buf << 6 | static_cast<unsigned>(v);
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out += static_cast<char>(buf >> bits & 0xff);
-    }
-  }
-  return out;
 }
 
 /// Headless Chromium driven over the DevTools protocol on a pipe
@@ -266,6 +263,54 @@ class Chromium {
   std::string buffer_;
 };
 
+/// One tab of the browser at 800 x 600, on a page from file://.
+class Page {
+ public:
+  Page(Chromium& browser, const fs::path& html) : browser_(browser) {
+    const Json target = browser.call("Target.createTarget", {{"url", "about:blank"}});
+    session_ = browser.call("Target.attachToTarget", {{"targetId", target["targetId"]}, {"flatten", true}})["sessionId"];
+    browser.call("Emulation.setDeviceMetricsOverride",
+                 {{"width", 800}, {"height", 600}, {"deviceScaleFactor", 1}, {"mobile", false}}, session_);
+    browser.call("Page.navigate", {{"url", "file://" + html.string()}}, session_);
+  }
+  Json eval(const std::string& js) {
+    const Json r = browser_.call("Runtime.evaluate", {{"expression", js}, {"returnByValue", true}}, session_);
+    if (r.contains("exceptionDetails")) throw Error("page: " + r["exceptionDetails"].dump());
+    return r["result"].value("value", Json());
+  }
+  /// Decoded; also written to `keep` when given (kept when a test fails).
+  Image screenshot(const fs::path& keep = {}) {
+    const auto png = base64_decode(
+        browser_.call("Page.captureScreenshot", {{"format", "png"}}, session_)["data"].get<std::string>());
+    if (!png) throw Error("screenshot: not base64");
+    if (!keep.empty()) write_file_atomic(keep, *png);
+    return decode_png(*png);
+  }
+  /// Waits until the offline viewer is up (the page is ~1 MB of inlined
+  /// script); its state {frames, error, canvas}, or null when it never came.
+  Json wait_for_viewer() {
+    for (int i = 0; i < 200; ++i) {
+      const Json v = eval("JSON.stringify(window.omcViewer ? {frames: omcViewer.frames, error: omcViewer.error || null,"
+                          " canvas: !!document.querySelector('#omc-viewport canvas')} : null)");
+      if (v.is_string() && v.get<std::string>() != "null") return Json::parse(v.get<std::string>());
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return Json();
+  }
+
+ private:
+  Chromium& browser_;
+  std::string session_;
+};
+
+void close_browser(Chromium& browser) {
+  try {
+    browser.call("Browser.close", Json::object(), "", 5);
+  } catch (const Error&) {
+    // It may close the pipe before answering.
+  }
+}
+
 struct Sample {
   double t = 0;  // performance.now() in the page, ms
   int frame = -1;
@@ -290,34 +335,20 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
 
   auto owned = std::make_unique<Chromium>(chromium, dir / "profile", dir / "chromium.log");
   Chromium& browser = *owned;
-  std::string session;
+  std::unique_ptr<Page> tab;
   try {
-    const Json target = browser.call("Target.createTarget", {{"url", "about:blank"}});
-    session = browser.call("Target.attachToTarget", {{"targetId", target["targetId"]}, {"flatten", true}})["sessionId"];
-    browser.call("Emulation.setDeviceMetricsOverride",
-                 {{"width", 800}, {"height", 600}, {"deviceScaleFactor", 1}, {"mobile", false}}, session);
-    browser.call("Page.navigate", {{"url", "file://" + (dir / "page.html").string()}}, session);
+    tab = std::make_unique<Page>(browser, dir / "page.html");
   } catch (const Error& e) {
     FAIL() << e.what() << "\nchromium log: " << read_file(dir / "chromium.log").substr(0, 3000);
   }
-  auto eval = [&](const std::string& js) {
-    const Json r = browser.call("Runtime.evaluate", {{"expression", js}, {"returnByValue", true}}, session);
-    if (r.contains("exceptionDetails")) throw Error("page: " + r["exceptionDetails"].dump());
-    return r["result"].value("value", Json());
-  };
-  // Wait until the viewer is up (the page is ~1 MB of inlined script).
-  Json state;
-  for (int i = 0; i < 200; ++i) {
-    state = eval("JSON.stringify(window.omcViewer ? {frames: omcViewer.frames, error: omcViewer.error || null,"
-                 " canvas: !!document.querySelector('#omc-viewport canvas')} : null)");
-    if (state.is_string() && state.get<std::string>() != "null") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_TRUE(state.is_string() && state.get<std::string>() != "null") << "the viewer did not start";
-  const Json st = Json::parse(state.get<std::string>());
+  auto eval = [&](const std::string& js) { return tab->eval(js); };
+  const Json st = tab->wait_for_viewer();
+  ASSERT_TRUE(st.is_object()) << "the viewer did not start";
   ASSERT_TRUE(st["error"].is_null()) << st["error"];
   EXPECT_EQ(st["frames"], 300);
   EXPECT_TRUE(st["canvas"].get<bool>());
+  // A result without a body mesh has no body toggle.
+  EXPECT_TRUE(eval("document.getElementById('body') === null && !omcViewer.hasBody").get<bool>());
 
   auto sample = [&] {
     Sample s;
@@ -328,7 +359,7 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
     s.frame = v["f"];
     s.playing = v["p"];
     s.text = v["text"];
-    s.shot = decode_png(b64_decode(browser.call("Page.captureScreenshot", {{"format", "png"}}, session)["data"]));
+    s.shot = tab->screenshot();
     return s;
   };
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -372,11 +403,7 @@ TEST(ViewerBrowser, RendersTheTakeAndPlaysIt) {
   std::this_thread::sleep_for(std::chrono::milliseconds(400));
   EXPECT_EQ(eval("omcViewer.frame()").get<int>(), paused_at);
   EXPECT_FALSE(eval("omcViewer.playing()").get<bool>());
-  try {
-    browser.call("Browser.close", Json::object(), "", 5);
-  } catch (const Error&) {
-    // It may close the pipe before answering.
-  }
+  close_browser(browser);
   owned.reset();  // Chromium has exited: its profile can go
   std::error_code ec;
   fs::remove_all(dir, ec);
@@ -390,26 +417,10 @@ TEST(ViewerBrowser, LivePageFollowsTheStream) {
   if (!viewer_bundle_available()) GTEST_SKIP() << "this build has no viewer bundle (node/npm missing at build time)";
   const fs::path dir = test::temp_dir("viewer_live");
   const std::string cli = "'" + test::cli_path().string() + "'";
-  const fs::path err = dir / "serve.err";
-  write_file_atomic(dir / "serve.sh", cli + " serve --bind 127.0.0.1:0 --ws 127.0.0.1:0 --idle-exit 2 --duration 60 --json '" +
-                                          (dir / "serve.json").string() + "' > /dev/null 2> '" + err.string() + "'\n");
-  std::thread server([&] { (void)test::run_command("bash '" + (dir / "serve.sh").string() + "'"); });
-  int udp_port = 0, ws_port = 0;
-  for (int i = 0; i < 200 && ws_port == 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    if (!fs::exists(err)) continue;
-    const std::string text = read_file(err);
-    std::smatch m1, m2;
-    if (std::regex_search(text, m1, std::regex("listening on 127\\.0\\.0\\.1:([0-9]+)")) &&
-        std::regex_search(text, m2, std::regex("websocket on ws://127\\.0\\.0\\.1:([0-9]+)/"))) {
-      udp_port = std::stoi(m1[1]);
-      ws_port = std::stoi(m2[1]);
-    }
-  }
-  if (ws_port == 0) {
-    server.join();
-    FAIL() << "serve did not start: " << (fs::exists(err) ? read_file(err) : "");
-  }
+  test::ServeWsProcess server(dir, "--bind 127.0.0.1:0 --ws 127.0.0.1:0 --idle-exit 2 --duration 60 --json '" +
+                                       (dir / "serve.json").string() + "'");
+  ASSERT_TRUE(server.started()) << "serve did not start: " << server.log();
+  const int udp_port = server.udp_port, ws_port = server.ws_port;
   const std::string url = "ws://127.0.0.1:" + std::to_string(ws_port);
   const auto page = test::run_command(cli + " view --live " + url + " --out '" + (dir / "live.html").string() + "'");
   ASSERT_EQ(page.exit_code, 0) << page.output;
@@ -419,17 +430,8 @@ TEST(ViewerBrowser, LivePageFollowsTheStream) {
   {
     auto owned = std::make_unique<Chromium>(chromium, dir / "profile", dir / "chromium.log");
     Chromium& browser = *owned;
-    std::string session;
-    const Json target = browser.call("Target.createTarget", {{"url", "about:blank"}});
-    session = browser.call("Target.attachToTarget", {{"targetId", target["targetId"]}, {"flatten", true}})["sessionId"];
-    browser.call("Emulation.setDeviceMetricsOverride",
-                 {{"width", 800}, {"height", 600}, {"deviceScaleFactor", 1}, {"mobile", false}}, session);
-    browser.call("Page.navigate", {{"url", "file://" + (dir / "live.html").string()}}, session);
-    auto eval = [&](const std::string& js) {
-      const Json r = browser.call("Runtime.evaluate", {{"expression", js}, {"returnByValue", true}}, session);
-      if (r.contains("exceptionDetails")) throw Error("page: " + r["exceptionDetails"].dump());
-      return r["result"].value("value", Json());
-    };
+    Page tab(browser, dir / "live.html");
+    auto eval = [&](const std::string& js) { return tab.eval(js); };
     // Up and past "hello": the scene exists (a canvas) and the hook is live.
     Json st;
     for (int i = 0; i < 200; ++i) {
@@ -448,7 +450,7 @@ TEST(ViewerBrowser, LivePageFollowsTheStream) {
         << "a live page has no timeline";
     EXPECT_EQ(eval("omcViewer.liveFrame()").get<int>(), -1) << "no result before the client starts";
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    const Image before = decode_png(b64_decode(browser.call("Page.captureScreenshot", {{"format", "png"}}, session)["data"]));
+    const Image before = tab.screenshot();
     sender = std::thread([&] {
       client = test::run_command(cli + " stream-client --target 127.0.0.1:" + std::to_string(udp_port) +
                                  " --rate 60 --frames 240 --json '" + (dir / "client.json").string() + "'");
@@ -466,7 +468,7 @@ TEST(ViewerBrowser, LivePageFollowsTheStream) {
       a = sample();
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // a few frames drawn
-    const Image shot = decode_png(b64_decode(browser.call("Page.captureScreenshot", {{"format", "png"}}, session)["data"]));
+    const Image shot = tab.screenshot();
     std::this_thread::sleep_for(std::chrono::milliseconds(1000));
     const Json b = sample();
     std::cout << "live frames " << a["f"] << " -> " << b["f"] << ", messages " << b["n"] << ", counter '"
@@ -482,16 +484,75 @@ TEST(ViewerBrowser, LivePageFollowsTheStream) {
     EXPECT_GT(ss.green, 20) << "no visible-marker pixels";
     EXPECT_GT(pixels_differing(before, shot), 300) << "the results drew nothing (only the empty scene of hello)";
     sender.join();
-    try {
-      browser.call("Browser.close", Json::object(), "", 5);
-    } catch (const Error&) {
-    }
+    close_browser(browser);
   }
   server.join();
   EXPECT_EQ(client.exit_code, 0) << client.output;
   const Json s = load_json(dir / "serve.json");
   EXPECT_GE(s["websocket"]["handshakes"].get<int>(), 1);
   EXPECT_GE(s["websocket"]["results"].get<int>(), 2);
+}
+
+// A result with a body mesh (`view --mesh procedural` on a take of the body's
+// own skeleton): the body is drawn, the "body" toggle hides and shows it,
+// and playback goes on.
+TEST(ViewerBrowser, BodyMeshIsDrawnAndToggles) {
+  const std::string chromium = find_chromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium is not installed; set OMC_CHROMIUM to another binary";
+  if (!viewer_bundle_available()) GTEST_SKIP() << "this build has no viewer bundle (node/npm missing at build time)";
+  const fs::path dir = test::temp_dir("viewer_body");
+  const double fps = 30.0;
+  save_json(dir / "body.json", test::body_solution(*make_body(BodyKind::Procedural)->build(), 300, fps));
+  const auto cli = test::run_command("'" + test::cli_path().string() + "' view '" + (dir / "body.json").string() +
+                                     "' --mesh procedural --out '" + (dir / "page.html").string() + "'");
+  ASSERT_EQ(cli.exit_code, 0) << cli.output;
+  std::cout << "page with the procedural body: " << fs::file_size(dir / "page.html") << " bytes\n";
+  {
+    auto owned = std::make_unique<Chromium>(chromium, dir / "profile", dir / "chromium.log");
+    Chromium& browser = *owned;
+    Page tab(browser, dir / "page.html");
+    const Json st = tab.wait_for_viewer();
+    ASSERT_TRUE(st.is_object()) << "the viewer did not start";
+    ASSERT_TRUE(st["error"].is_null()) << st["error"];
+    EXPECT_TRUE(tab.eval("omcViewer.hasBody").get<bool>());
+    EXPECT_TRUE(tab.eval("document.getElementById('body').checked").get<bool>()) << "the body is on by default";
+    auto frame = [&] { return tab.eval("omcViewer.frame()").get<int>(); };
+    // Let it play a little: the counter advances with the body on.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const int f0 = frame();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    const int f1 = frame();
+    EXPECT_GT(f1, f0) << "the frame counter did not advance";
+    // One frame, body on and off (through the page's own checkbox).
+    tab.eval("omcViewer.pause(), omcViewer.setFrame(150), 0");
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_TRUE(tab.eval("omcViewer.bodyShown()").get<bool>());
+    const Image on = tab.screenshot(dir / "body_on.png");
+    tab.eval("document.getElementById('body').click(), 0");
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_FALSE(tab.eval("omcViewer.bodyShown()").get<bool>());
+    const Image off = tab.screenshot(dir / "body_off.png");
+    const long body_on = body_pixels(on), body_off = body_pixels(off), changed = pixels_differing(on, off);
+    std::cout << "body-colour pixels: " << body_on << " with the body, " << body_off << " without; " << changed
+              << " pixels changed\n";
+    EXPECT_GT(body_on, 2000) << "the body is not drawn";
+    EXPECT_LT(body_off * 5, body_on) << "the toggle did not hide the body";
+    EXPECT_GT(changed, 1000);
+    EXPECT_GT(scene_stats(off).green, 20) << "markers are still drawn without the body";
+    // Back on, and playing again.
+    tab.eval("document.getElementById('body').click(), omcViewer.play(), 0");
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    EXPECT_TRUE(tab.eval("omcViewer.bodyShown()").get<bool>());
+    EXPECT_GT(frame(), 150) << "the frame counter did not advance after the toggle";
+    EXPECT_TRUE(tab.eval("document.getElementById('frame').textContent === String(omcViewer.frame())").get<bool>());
+    close_browser(browser);
+  }
+  if (HasFailure()) {
+    std::cout << "screenshots kept in " << dir << "\n";
+    return;
+  }
+  std::error_code ec;
+  fs::remove_all(dir, ec);
 }
 
 }  // namespace

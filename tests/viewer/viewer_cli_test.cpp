@@ -6,7 +6,9 @@
 #include <regex>
 
 #include "openmocap/core/file.hpp"
+#include "openmocap/body/body.hpp"
 #include "openmocap/core/json.hpp"
+#include "openmocap/take/exports.hpp"
 #include "openmocap/take/viewer_page.hpp"
 #include "test_data.hpp"
 #include "tiny_solution.hpp"
@@ -82,6 +84,24 @@ TEST(ViewCli, BadInputIsOneClearError) {
 
   save_json(dir / "ok.json", test::tiny_solution(5));
   expect_one_error_line(view("'" + (dir / "ok.json").string() + "'" + out + " --rig no_such_rig"), "no_such_rig");
+
+  // A malformed body mesh: the file and the key; MakeHuman assets missing: the folder.
+  Json m = test::tiny_solution(5);
+  m["mesh"] = body_mesh_json(*make_body(BodyKind::Procedural)->build(),
+                             m["joint_names"].get<std::vector<std::string>>(), "procedural");
+  m["mesh"]["skin_weights"] = m["mesh"]["skin_weights"].get<std::string>().substr(4);
+  save_json(dir / "bad_mesh.json", m);
+  const auto r = view("'" + (dir / "bad_mesh.json").string() + "'" + out);
+  expect_one_error_line(r, "bad_mesh.json");
+  expect_one_error_line(r, "'mesh.skin_weights'");
+  m.erase("mesh");
+  m.erase("rotations");
+  save_json(dir / "no_rot.json", m);
+  expect_one_error_line(view("'" + (dir / "no_rot.json").string() + "'" + out + " --mesh procedural"),
+                        "missing key 'rotations'");
+  expect_one_error_line(view("'" + (dir / "ok.json").string() + "'" + out + " --mesh makehuman --makehuman '" +
+                             (dir / "no_makehuman").string() + "'"),
+                        "no_makehuman");
   EXPECT_FALSE(fs::exists(dir / "x.html"));
   fs::remove_all(dir);
 }

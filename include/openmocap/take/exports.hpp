@@ -4,12 +4,14 @@
 // C3D (original labels and rate), JSON (solution_json). The glTF optionally
 // carries a skinned body mesh (body module: procedural or MakeHuman). See
 // docs/FORMATS.md "## Real takes: label maps, exports, QA report".
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "openmocap/core/json.hpp"
 #include "openmocap/io/bvh.hpp"
 #include "openmocap/io/c3d.hpp"
 #include "openmocap/skeleton/motion.hpp"
@@ -62,6 +64,59 @@ struct GltfExportOptions {
 /// sum_j w_j (R_j (v - rest_j) + p_j), the body module's own LBS.
 void export_gltf(const std::filesystem::path& path, const Skeleton& skeleton, const Motion& motion,
                  const GltfExportOptions& options = {});
+
+/// A body's skin bound onto a skeleton's joints (by name), as the glTF export
+/// and the viewer's body mesh use it. A rig joint is bound to the skeleton
+/// joint of the same name; a rig joint the skeleton lacks gives its weight to
+/// its nearest ancestor that has one (else the root, skeleton joint 0).
+struct BodySkinBinding {
+  /// Per vertex: up to 4 skeleton joints, weights sorted by decreasing weight,
+  /// summing to 1 (influences of rig joints bound to one skeleton joint merged;
+  /// unused slots joint 0, weight 0).
+  std::vector<std::array<std::uint16_t, 4>> joints;
+  std::vector<std::array<float, 4>> weights;
+  /// Per skeleton joint: the rig joint whose rest position is its bind
+  /// position (skinning x -> R_j (x - rest) + p_j), or -1 when no rig joint is
+  /// bound to it (it then carries no weight).
+  std::vector<int> rig_of;
+};
+/// Throws omc::Error (naming `where`) when the body has no mesh or its rig,
+/// weights and mesh differ in size.
+BodySkinBinding bind_body_to_skeleton(const std::vector<std::string>& joint_names, const BodyInstance& body,
+                                      const std::string& where = "body");
+
+/// The optional `mesh` field of the solve JSON and of the viewer page
+/// (docs/FORMATS.md "Viewer page"): the body's rest mesh (metres, world Z up,
+/// floor z = 0), triangles, and its skin bound onto `joint_names`
+/// (bind_body_to_skeleton): base64 little-endian arrays, bind positions as
+/// numbers. `kind` names the body ("procedural", "makehuman").
+Json body_mesh_json(const BodyInstance& body, const std::vector<std::string>& joint_names, const std::string& kind);
+
+/// The body of a `--mesh` option: nullptr for "none", the procedural body, or
+/// MakeHuman from `makehuman_dir` (empty: default_makehuman_dir()); missing
+/// MakeHuman assets are one omc::Error naming the folder (`who`: the command).
+std::shared_ptr<const BodyInstance> mesh_body(const std::string& kind, const std::filesystem::path& makehuman_dir,
+                                              const std::string& who);
+
+/// A decoded `mesh` field.
+struct BodyMeshData {
+  std::string kind;
+  std::vector<std::string> joint_names;
+  std::vector<Vec3f> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+  std::vector<std::array<std::uint16_t, 4>> joints;
+  std::vector<std::array<float, 4>> weights;
+  /// Per joint: rest position the joint is bound at; NaN when unbound.
+  std::vector<Vec3> bind;
+};
+/// Decodes and checks a `mesh` field (counts, sizes, indices in range,
+/// finite values, weights >= 0 summing to 1 within 1e-3). Throws omc::Error
+/// naming `source` and the key (`mesh.<key>`).
+BodyMeshData read_body_mesh_json(const Json& mesh, const std::string& source);
+/// The skinned vertices of a decoded mesh for one frame's world joint
+/// positions and rotations (the page's skinning, in C++: the test reference).
+std::vector<Vec3f> skin_body_mesh(const BodyMeshData& mesh, const std::vector<Vec3>& positions,
+                                  const std::vector<Quat>& rotations);
 
 /// The filled take as a C3D: observed samples as they came in; samples the
 /// solver filled (missing in the input, frame solved) get the solver's

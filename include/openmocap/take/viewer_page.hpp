@@ -5,6 +5,7 @@
 // esbuild at build time (cmake/Viewer.cmake); a build without node/npm has
 // no bundle, and then writing a page is an error that says so.
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -29,7 +30,10 @@ std::string_view viewer_bundle_js();
 
 /// Checks a solve result (the JSON of `openmocap solve`, format
 /// "openmocap-solve") and packs what the viewer reads: names as JSON,
-/// per-frame arrays as base64 little-endian float32 (NaN = missing).
+/// per-frame arrays as base64 little-endian float32 (NaN = missing). An
+/// optional `mesh` (the body mesh of `solve --mesh`, exports.hpp
+/// body_mesh_json) is checked (read_body_mesh_json, joint names equal to the
+/// result's) and passed on with the world `rotations` it is skinned with.
 /// Throws omc::Error naming options.source and the bad key / frame.
 Json viewer_page_data(const Json& solution, const ViewerPageOptions& options = {});
 
@@ -57,5 +61,7 @@ std::string escape_script_text(std::string_view js);
 std::string escape_html(std::string_view text);
 /// Standard base64 (RFC 4648, with padding).
 std::string base64_encode(std::string_view bytes);
+/// Its inverse; nullopt for text that is not standard padded base64.
+std::optional<std::string> base64_decode(std::string_view text);
 
 }  // namespace omc

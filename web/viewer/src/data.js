@@ -48,8 +48,38 @@ export function loadTake(raw) {
     markers: decodeF32(raw.markers, F * K * 3, 'markers'),
     input: raw.input_markers ? decodeF32(raw.input_markers, F * K * 3, 'input_markers') : null,
     cameras: Array.isArray(raw.cameras) ? raw.cameras : [],
+    mesh: raw.mesh ? loadMesh(raw.mesh, J) : null,
   };
+  if (take.mesh) take.rotations = decodeF32(raw.rotations, F * J * 4, 'rotations');
   return take;
+}
+
+function decodeBytes(b64, expected, what) {
+  const bin = atob(b64);
+  if (bin.length !== expected) throw new Error(`${what}: ${bin.length} bytes, expected ${expected}`);
+  const bytes = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+  return new DataView(bytes.buffer);
+}
+
+/**
+ * The body mesh of `solve --mesh` (docs/FORMATS.md "Viewer page"): rest
+ * positions (world Z up), triangles, per vertex 4 skeleton joints + weights,
+ * and each joint's bind position (null: no weight on it).
+ */
+export function loadMesh(m, J) {
+  const V = m.vertices | 0, T = m.triangles | 0;
+  if (V < 1 || T < 1) throw new Error('mesh: no vertices or triangles');
+  if (!Array.isArray(m.bind) || m.bind.length !== J) throw new Error(`mesh.bind: expected ${J} entries`);
+  const positions = decodeF32(m.positions, V * 3, 'mesh.positions');
+  const iv = decodeBytes(m.indices, T * 12, 'mesh.indices');
+  const indices = new Uint32Array(T * 3);
+  for (let i = 0; i < T * 3; i++) indices[i] = iv.getUint32(i * 4, true);
+  const jv = decodeBytes(m.skin_joints, V * 8, 'mesh.skin_joints');
+  const joints = new Uint16Array(V * 4);
+  for (let i = 0; i < V * 4; i++) joints[i] = jv.getUint16(i * 2, true);
+  const weights = decodeF32(m.skin_weights, V * 4, 'mesh.skin_weights');
+  return { kind: m.kind || 'body', V, T, positions, indices, joints, weights, bind: m.bind };
 }
 
 /** Categories of a marker sample (the legend's order). */

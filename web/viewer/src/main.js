@@ -50,6 +50,57 @@ function cameraGlyph(position, lookAt) {
   return group;
 }
 
+// The body mesh of `solve --mesh`: a three.js SkinnedMesh whose bones are
+// flat (each bone's world transform is the solved joint's world rotation and
+// position, set per frame) with inverse bind = translation by -bind, so a
+// vertex goes to sum_j w_j (R_j (v - bind_j) + p_j): the LBS of the body
+// module and of the glTF export.
+function buildBody(mesh, J) {
+  const geom = new THREE.BufferGeometry();
+  geom.setAttribute('position', new THREE.BufferAttribute(mesh.positions, 3));
+  geom.setAttribute('skinIndex', new THREE.Uint16BufferAttribute(mesh.joints, 4));
+  geom.setAttribute('skinWeight', new THREE.BufferAttribute(mesh.weights, 4));
+  geom.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
+  geom.computeVertexNormals();
+  const material = new THREE.MeshLambertMaterial({
+    color: COLORS.body, transparent: true, opacity: 0.5, depthWrite: false, side: THREE.DoubleSide });
+  const skinned = new THREE.SkinnedMesh(geom, material);
+  skinned.frustumCulled = false;
+  const group = new THREE.Group();
+  const bones = [], inverses = [];
+  for (let j = 0; j < J; j++) {
+    const b = new THREE.Bone();
+    const p = mesh.bind[j];
+    bones.push(b);
+    group.add(b);
+    inverses.push(new THREE.Matrix4().makeTranslation(p ? -p[0] : 0, p ? -p[1] : 0, p ? -p[2] : 0));
+  }
+  group.add(skinned);
+  skinned.bind(new THREE.Skeleton(bones, inverses), new THREE.Matrix4());
+  skinned.visible = false;
+  return {
+    group,
+    mesh: skinned,
+    // Frame f of the take; hidden when off, unsolved, or a weighted joint is missing.
+    pose(take, f, show) {
+      let ok = show;
+      for (let j = 0; ok && j < J; j++) {
+        const o = (f * J + j) * 3, r = (f * J + j) * 4;
+        const R = take.rotations;
+        const px = take.joints[o], py = take.joints[o + 1], pz = take.joints[o + 2];
+        const w = R[r], x = R[r + 1], y = R[r + 2], z = R[r + 3];
+        if (!Number.isFinite(px + py + pz + w + x + y + z)) {
+          if (mesh.bind[j]) ok = false;
+          continue;
+        }
+        bones[j].position.set(px, py, pz);
+        bones[j].quaternion.set(x, y, z, w).normalize();
+      }
+      skinned.visible = ok;
+    },
+  };
+}
+
 function validVec(a) {
   return Array.isArray(a) && a.length === 3 && a.every(Number.isFinite);
 }
@@ -142,6 +193,10 @@ function startViewer(take) {
   linkLines.frustumCulled = false;
   scene.add(linkLines);
 
+  const body = take.mesh ? buildBody(take.mesh, J) : null;
+  if (body) scene.add(body.group);
+  let bodyOn = !!body;
+
   const camera = new THREE.PerspectiveCamera(40, 1, 0.02, 500);
   camera.up.set(0, 0, 1);
   // Three-quarter view from the front-right, slightly above, the whole take in view.
@@ -215,6 +270,8 @@ function startViewer(take) {
     boneMesh.count = nb;
     boneMesh.instanceMatrix.needsUpdate = true;
 
+    if (body) body.pose(take, f, bodyOn && solved);
+
     if (ui.follow.checked && solved) {
       const root = joint(f, 0, new THREE.Vector3());
       if (lastRoot && Number.isFinite(root.x + root.y + root.z)) {
@@ -246,6 +303,7 @@ function startViewer(take) {
     }
     ui.drawStrip(filled, shifted, take.valid);
   }
+  ui.onBody((on) => { bodyOn = on; showFrame(shown); });
   ui.onThreshold((m) => { threshold = m; showFrame(shown); drawOverview(); });
   window.addEventListener('keydown', (e) => {
     if (e.target && e.target.tagName === 'INPUT' && e.target.type !== 'range') return;
@@ -316,6 +374,9 @@ function startViewer(take) {
     counts: () => ({ ...counts }),
     threshold: () => threshold,
     categories: Category,
+    hasBody: !!body,
+    bodyShown: () => !!body && body.mesh.visible,
+    setBody: (on) => { if (ui.body) { ui.body.checked = !!on; bodyOn = !!on; showFrame(shown); } },
   };
   if (!take.live) return null;
   // Live: no timeline; the counter shows the stream's frame number.

@@ -11,6 +11,7 @@ export const COLORS = Object.freeze({
   bone: 0xf2f2f2,
   joint: 0xffe14d,
   camera: 0xa0a8c0,
+  body: 0xe8b48e, // the skinned body mesh (semi-transparent)
 });
 
 const hex = (c) => `#${c.toString(16).padStart(6, '0')}`;
@@ -72,10 +73,12 @@ export function buildUi(take) {
     : [row('solved', 'sw', COLORS.solved, 'markers (reconstruction)')];
   const legend = el('div', { id: 'omc-legend' }, ...legendRows,
     row('skeleton', 'bar', COLORS.bone, 'solved skeleton'),
+    ...(take.mesh ? [row('body', 'bar', COLORS.body, `body mesh (${take.mesh.kind})`)] : []),
     ...(take.cameras.length ? [row('cameras', 'bar', COLORS.camera, 'cameras')] : []),
     el('div', { class: 'hint', text: 'drag: orbit · right-drag: pan · wheel: zoom · space: play/pause · ←/→: step' }));
   n.skeleton.textContent = `${take.J}`;
   if (n.cameras) n.cameras.textContent = `${take.cameras.length}`;
+  if (n.body) n.body.textContent = `${take.mesh.V}`;
 
   const play = el('button', { id: 'play', type: 'button', text: 'Pause' });
   const timeline = el('input', { id: 'timeline', type: 'range', min: '0', max: `${take.frames - 1}`, step: '1', value: '0' });
@@ -89,6 +92,9 @@ export function buildUi(take) {
     speed.append(o);
   }
   const follow = el('input', { id: 'follow', type: 'checkbox' });
+  // Only a take with a body mesh has the toggle.
+  const body = take.mesh ? el('input', { id: 'body', type: 'checkbox' }) : null;
+  if (body) body.checked = true;
   const threshold = el('input', { id: 'threshold', type: 'number', min: '0.1', step: '0.5', value: `${+(take.shiftThreshold * 100).toFixed(2)}` });
   // Per-frame overview above the slider: how much of each frame was filled
   // (orange) or shifted (red), and frames the solver could not solve (grey).
@@ -96,6 +102,7 @@ export function buildUi(take) {
   const tl = el('div', { id: 'omc-tl' }, strip, timeline);
   const bar = el('div', { id: 'omc-bar' }, play, tl, counter, speed,
     el('label', {}, follow, ' follow'),
+    ...(body ? [el('label', { title: 'show the skinned body mesh' }, body, ' body')] : []),
     ...(take.input ? [el('label', { title: 'an input marker farther than this from its reconstruction is shown as shifted' }, 'shift > ', threshold, ' cm')] : []));
   const tip = el('div', { id: 'omc-tip' });
   document.body.append(viewport, title, unsolved, legend, bar, tip);
@@ -103,6 +110,8 @@ export function buildUi(take) {
   return {
     viewport,
     follow,
+    body,
+    onBody: (cb) => { if (body) body.addEventListener('change', () => cb(body.checked)); },
     onPlay: (cb) => play.addEventListener('click', cb),
     onSeek: (cb) => timeline.addEventListener('input', () => cb(Number(timeline.value))),
     onSpeed: (cb) => speed.addEventListener('change', () => cb(Number(speed.value))),
