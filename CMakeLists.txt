@@ -96,6 +96,10 @@ omc_add_module(take DEPS omc_solver omc_io omc_markers omc_skeleton omc_body)
 # OpenSSL only for SHA-1 in the WebSocket handshake (stream/websocket.hpp).
 find_package(OpenSSL REQUIRED)
 omc_add_module(stream DEPS omc_solver omc_markers omc_core OpenSSL::Crypto)
+# Comparison tables and figures of every method (issue 5 item 7).
+if(TARGET omc_train)
+  omc_add_module(compare DEPS omc_baselines omc_train omc_dataset omc_solver)
+endif()
 
 add_subdirectory(apps/openmocap)
 

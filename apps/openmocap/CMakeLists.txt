@@ -5,6 +5,6 @@ target_compile_definitions(openmocap PRIVATE OPENMOCAP_SOURCE_DIR="${OPENMOCAP_S
   OPENMOCAP_VERSION="${PROJECT_VERSION}")
 # train / eval need the libtorch module; without it they say so at run time.
 if(TARGET omc_train)
-  target_link_libraries(openmocap PRIVATE omc_train)
+  target_link_libraries(openmocap PRIVATE omc_train omc_compare)
 endif()
 install(TARGETS openmocap)

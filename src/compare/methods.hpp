@@ -1,0 +1,27 @@
+#pragma once
+// Factories of the registry's entries (method_registry.cpp lists them).
+// Internal to the compare module.
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "openmocap/baselines/calibration.hpp"
+#include "openmocap/compare/method_registry.hpp"
+
+namespace omc::compare_detail {
+
+/// The model folder of an entry: its ARG, else settings.default_model (else
+/// models/default) when `default_allowed`; throws omc::Error naming the
+/// folder when it has no model.json.
+std::filesystem::path model_folder(const MethodSpec& spec, const MethodSettings& settings, bool default_allowed);
+
+/// A learned model folder whose card's arch must be `arch`.
+std::unique_ptr<CompareMethod> make_learned(const std::string& arch, const MethodSpec& spec,
+                                            const MethodSettings& settings);
+
+/// Ceres IK on the subject calibrated per window from `source`; the
+/// template subject is the model card of the entry's folder.
+std::unique_ptr<CompareMethod> make_ik(CalibrationOptions::Source source, const MethodSpec& spec,
+                                       const MethodSettings& settings);
+
+}  // namespace omc::compare_detail
