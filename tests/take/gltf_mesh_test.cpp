@@ -264,6 +264,15 @@ TEST(GltfMesh, MakeHumanBodyCountsAndWeights) {
   EXPECT_EQ(c.vertices, body->vertex_count());
   EXPECT_GT(c.vertices, 10000);
   EXPECT_LT(c.max_weight_error, 1e-3);
+  // The same body as the viewer's mesh field.
+  std::vector<std::string> names(sk.size());
+  for (int j = 0; j < sk.size(); ++j) names[j] = sk.name(j);
+  const Json mesh = body_mesh_json(*body, names, "makehuman");
+  const BodyMeshData d = read_body_mesh_json(mesh, "mh");
+  EXPECT_EQ(static_cast<int>(d.vertices.size()), body->vertex_count());
+  EXPECT_EQ(static_cast<int>(d.triangles.size()), body->triangle_count());
+  std::cout << "mesh field (makehuman): " << mesh.dump().size() << " bytes, " << d.vertices.size() << " vertices, "
+            << d.triangles.size() << " triangles\n";
 }
 
 std::vector<std::string> names_of(const Skeleton& sk) {
@@ -394,20 +403,6 @@ TEST(BodyMeshJson, ThePagesSkinningOfEachFrameEqualsTheBodysLbs) {
     // float32 joints and rotations: ~1e-6 m; a wrong bind or weight is cm-scale.
     EXPECT_LT(max_err, 5e-4);
   }
-}
-
-TEST(BodyMeshJson, MakeHumanMeshFieldSize) {
-  OMC_REQUIRE_DATA();
-  BodyOptions bo;
-  bo.makehuman_dir = test::data_path("body/makehuman");
-  ASSERT_TRUE(makehuman_available(bo.makehuman_dir)) << bo.makehuman_dir;
-  const auto body = make_body(BodyKind::MakeHuman, bo)->build();
-  const Json mesh = body_mesh_json(*body, names_of(body->skeleton), "makehuman");
-  const BodyMeshData d = read_body_mesh_json(mesh, "mh");
-  EXPECT_EQ(static_cast<int>(d.vertices.size()), body->vertex_count());
-  EXPECT_EQ(static_cast<int>(d.triangles.size()), body->triangle_count());
-  std::cout << "mesh field (makehuman): " << mesh.dump().size() << " bytes, " << d.vertices.size() << " vertices, "
-            << d.triangles.size() << " triangles\n";
 }
 
 TEST(GltfMesh, CliSolveWritesTheProceduralMeshAndRefusesMissingMakeHuman) {

@@ -31,6 +31,7 @@
 #include "openmocap/take/viewer_page.hpp"
 #include "test_data.hpp"
 #include "body_solution.hpp"
+#include "openmocap/body/skinning.hpp"
 #include "tiny_solution.hpp"
 #include "ws_test_client.hpp"
 
@@ -502,7 +503,9 @@ TEST(ViewerBrowser, BodyMeshIsDrawnAndToggles) {
   if (!viewer_bundle_available()) GTEST_SKIP() << "this build has no viewer bundle (node/npm missing at build time)";
   const fs::path dir = test::temp_dir("viewer_body");
   const double fps = 30.0;
-  save_json(dir / "body.json", test::body_solution(*make_body(BodyKind::Procedural)->build(), 300, fps));
+  const auto body = make_body(BodyKind::Procedural)->build();
+  const Json solution = test::body_solution(*body, 300, fps);
+  save_json(dir / "body.json", solution);
   const auto cli = test::run_command("'" + test::cli_path().string() + "' view '" + (dir / "body.json").string() +
                                      "' --mesh procedural --out '" + (dir / "page.html").string() + "'");
   ASSERT_EQ(cli.exit_code, 0) << cli.output;
@@ -527,6 +530,32 @@ TEST(ViewerBrowser, BodyMeshIsDrawnAndToggles) {
     tab.eval("omcViewer.pause(), omcViewer.setFrame(150), 0");
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     EXPECT_TRUE(tab.eval("omcViewer.bodyShown()").get<bool>());
+    {
+      // The page's skinning of frame 150 = the body module's LBS of that
+      // frame's joints and rotations, every 97th vertex.
+      const int f = 150, J = body->joint_count();
+      Pose pose;
+      for (int j = 0; j < J; ++j) {
+        const Json& p = solution["joints"][f][j];
+        const Json& q = solution["rotations"][f][j];
+        pose.positions.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+        pose.rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
+      }
+      SkinWorkspace ws;
+      skin(*body, pose, ws);
+      Json ids = Json::array();
+      for (int i = 0; i < body->vertex_count(); i += 97) ids.push_back(i);
+      const Json got = tab.eval("omcViewer.bodyVertices(" + ids.dump() + ")");
+      ASSERT_TRUE(got.is_array() && got.size() == ids.size()) << got.dump().substr(0, 200);
+      double max_err = 0;
+      for (size_t k = 0; k < ids.size(); ++k) {
+        const Vec3f& ref = ws.vertices[ids[k].get<int>()];
+        const Vec3f x(got[k][0].get<float>(), got[k][1].get<float>(), got[k][2].get<float>());
+        max_err = std::max<double>(max_err, (x - ref).norm());
+      }
+      std::cout << "page skinning vs the body's LBS, " << ids.size() << " vertices: max " << max_err * 1000 << " mm\n";
+      EXPECT_LT(max_err, 5e-4);
+    }
     const Image on = tab.screenshot(dir / "body_on.png");
     tab.eval("document.getElementById('body').click(), 0");
     std::this_thread::sleep_for(std::chrono::milliseconds(300));

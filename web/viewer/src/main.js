@@ -377,6 +377,15 @@ function startViewer(take) {
     hasBody: !!body,
     bodyShown: () => !!body && body.mesh.visible,
     setBody: (on) => { if (ui.body) { ui.body.checked = !!on; bodyOn = !!on; showFrame(shown); } },
+    // Skinned world positions of body vertices in the shown frame (three.js's
+    // CPU path of the shader's skinning), for the test.
+    bodyVertices: (indices) => {
+      if (!body) return null;
+      body.group.updateMatrixWorld(true);
+      body.mesh.skeleton.update();
+      const v = new THREE.Vector3();
+      return indices.map((i) => { body.mesh.getVertexPosition(i, v); return [v.x, v.y, v.z]; });
+    },
   };
   if (!take.live) return null;
   // Live: no timeline; the counter shows the stream's frame number.
