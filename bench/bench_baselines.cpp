@@ -1,10 +1,11 @@
-// Baselines: one IK frame (warm and cold start) and neighbour fill, on the
-// model card's template subject with markers made by FK of a known pose
-// (41 markers, 31 joints), single thread.
+// Baselines: one IK frame (warm and cold start), neighbour fill, and the
+// hybrid (network + IK) per frame, on the model card's template subject with
+// markers made by FK of a known pose (41 markers, 31 joints), single thread.
 #include <benchmark/benchmark.h>
 
 #include <random>
 
+#include "openmocap/baselines/hybrid.hpp"
 #include "openmocap/baselines/ik_solver.hpp"
 #include "openmocap/baselines/neighbour_fill.hpp"
 #include "openmocap/baselines/subject.hpp"
@@ -80,6 +81,26 @@ void BM_NeighbourFill(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * F);
 }
 BENCHMARK(BM_NeighbourFill)->Unit(benchmark::kMillisecond);
+
+// 60 frames of a slow motion, 10 % of the markers hidden: network on every
+// frame, then the IK warm-started from the network with the thin-segment fill.
+void BM_HybridFrame(benchmark::State& state) {
+  static const SolverModel model = SolverModel::load(default_model_dir());
+  const int F = 60;
+  std::vector<Vec3f> pos;
+  std::vector<std::uint8_t> vis;
+  std::mt19937 rng(6);
+  std::bernoulli_distribution hide(0.1);
+  for (int f = 0; f < F; ++f)
+    for (const auto& x : markers(pose(0.3 + 0.002 * f, 7))) {
+      const bool v = !hide(rng);
+      vis.push_back(v ? 1 : 0);
+      pos.push_back(v ? Vec3f(x.cast<float>()) : Vec3f(NAN, NAN, NAN));
+    }
+  for (auto _ : state) benchmark::DoNotOptimize(solve_hybrid(subject(), model, F, pos, vis));
+  state.SetItemsProcessed(state.iterations() * F);
+}
+BENCHMARK(BM_HybridFrame)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -112,21 +112,26 @@ ShardSolver neighbour_fill_net_shard_solver(train::ArchNets& nets, const Neighbo
   };
 }
 
-Json evaluate_neighbour_fill_model(const std::filesystem::path& dir, const std::vector<std::filesystem::path>& data,
-                                   const EvalOptions& eo) {
+NeighbourFillModel load_neighbour_fill_model(const std::filesystem::path& dir) {
   ModelCard card;
-  auto nets = train::load_arch_model(dir, &card);
-  if (nets.arch != "neighbour-fill")
-    throw Error::in_file(model_card_path(dir).string(), "not a neighbour-fill model (arch '" + nets.arch + "')");
-  NeighbourFillNetOptions o;
+  NeighbourFillModel m;
+  m.nets = train::load_arch_model(dir, &card);
+  if (m.nets.arch != "neighbour-fill")
+    throw Error::in_file(model_card_path(dir).string(), "not a neighbour-fill model (arch '" + m.nets.arch + "')");
   try {
-    o = NeighbourFillNetOptions::from_json(card.extra.value("shard_transform", Json::object()));
+    m.options = NeighbourFillNetOptions::from_json(card.extra.value("shard_transform", Json::object()));
   } catch (const Error& e) {
     throw Error::in_file(model_card_path(dir).string(), std::string("extra.shard_transform: ") + e.what());
   }
-  Json r = evaluate_datasets(nets.config, neighbour_fill_net_shard_solver(nets, o), data, eo);
+  return m;
+}
+
+Json evaluate_neighbour_fill_model(const std::filesystem::path& dir, const std::vector<std::filesystem::path>& data,
+                                   const EvalOptions& eo) {
+  NeighbourFillModel m = load_neighbour_fill_model(dir);
+  Json r = evaluate_datasets(m.nets.config, neighbour_fill_net_shard_solver(m.nets, m.options), data, eo);
   r["arch"] = "neighbour-fill";
-  r["neighbour_fill"] = o.to_json();
+  r["neighbour_fill"] = m.options.to_json();
   return r;
 }
 

@@ -143,6 +143,20 @@ TEST(NeighbourFillNet, TrainingSeesFilledShardsAndEvalFillsFirst) {
   EXPECT_EQ(r["arch"], "neighbour-fill");
   EXPECT_EQ(r["frames"], 30);
   ASSERT_TRUE(r["jpe_cm"].is_number());
+  // Bad fill options in the card: an error naming it.
+  {
+    const fs::path bad = test::temp_dir("nfill_bad");
+    fs::copy(out / "model", bad);
+    Json c = load_json(model_card_path(bad));
+    c["extra"]["shard_transform"]["interpolation"] = "spline";
+    save_json(model_card_path(bad), c);
+    try {
+      load_neighbour_fill_model(bad);
+      FAIL() << "no error for bad fill options";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("model.json"), std::string::npos) << e.what();
+    }
+  }
   // The same network on the unfilled markers gives other numbers: the fill is used.
   auto nets = train::load_arch_model(out / "model");
   const Json raw = evaluate_datasets(

@@ -65,6 +65,15 @@ void set_neighbour_fill_transform(TrainOptions& o, const NeighbourFillNetOptions
 ShardSolver neighbour_fill_net_shard_solver(train::ArchNets& nets, const NeighbourFillNetOptions& options,
                                             ShardLog* log = nullptr);
 
+/// A neighbour-fill model folder: its networks and its card's fill options
+/// (for neighbour_fill_net_shard_solver). Throws omc::Error naming the card
+/// for another arch or bad fill options.
+struct NeighbourFillModel {
+  train::ArchNets nets;
+  NeighbourFillNetOptions options;
+};
+NeighbourFillModel load_neighbour_fill_model(const std::filesystem::path& dir);
+
 /// evaluate_datasets of a neighbour-fill model folder (its card's fill
 /// options); "arch": "neighbour-fill" in the JSON.
 Json evaluate_neighbour_fill_model(const std::filesystem::path& dir, const std::vector<std::filesystem::path>& data,
