@@ -43,6 +43,21 @@ bool y_up(const std::string& up) {
   throw Error("BVH up axis must be y or z (got '" + up + "')");
 }
 
+/// Appends an accessor (offset 0 in its view); returns its index.
+int add_accessor(tinygltf::Model& model, int view_index, int component, int type, size_t count,
+                 std::vector<double> mn, std::vector<double> mx) {
+  tinygltf::Accessor a;
+  a.bufferView = view_index;
+  a.byteOffset = 0;
+  a.componentType = component;
+  a.count = count;
+  a.type = type;
+  a.minValues = std::move(mn);
+  a.maxValues = std::move(mx);
+  model.accessors.push_back(a);
+  return static_cast<int>(model.accessors.size() - 1);
+}
+
 /// Appends the skinned body (mesh, skin, node) to a model whose nodes 0..J-1
 /// are the skeleton's joints and whose buffer 0 exists (see exports.hpp).
 void add_body_mesh(tinygltf::Model& model, const Skeleton& sk, const BodyInstance& body, const Mat3& C,
@@ -69,15 +84,7 @@ void add_body_mesh(tinygltf::Model& model, const Skeleton& sk, const BodyInstanc
   };
   auto accessor = [&](int view_index, int component, int type, size_t count, std::vector<double> mn = {},
                       std::vector<double> mx = {}) {
-    tinygltf::Accessor a;
-    a.bufferView = view_index;
-    a.componentType = component;
-    a.count = count;
-    a.type = type;
-    a.minValues = std::move(mn);
-    a.maxValues = std::move(mx);
-    model.accessors.push_back(a);
-    return static_cast<int>(model.accessors.size() - 1);
+    return add_accessor(model, view_index, component, type, count, std::move(mn), std::move(mx));
   };
   const Eigen::Matrix3f Cf = C.cast<float>();
   align4();
@@ -461,16 +468,7 @@ void export_gltf(const fs::path& path, const Skeleton& sk, const Motion& m, cons
     return static_cast<int>(model.bufferViews.size() - 1);
   };
   auto accessor = [&](int view_index, int type, size_t count, std::vector<double> mn = {}, std::vector<double> mx = {}) {
-    tinygltf::Accessor a;
-    a.bufferView = view_index;
-    a.byteOffset = 0;
-    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    a.count = count;
-    a.type = type;
-    a.minValues = std::move(mn);
-    a.maxValues = std::move(mx);
-    model.accessors.push_back(a);
-    return static_cast<int>(model.accessors.size() - 1);
+    return add_accessor(model, view_index, TINYGLTF_COMPONENT_TYPE_FLOAT, type, count, std::move(mn), std::move(mx));
   };
   const int times = accessor(view(0, times_bytes), TINYGLTF_TYPE_SCALAR, F, {0.0}, {static_cast<float>((F - 1) / m.fps)});
   const int trans = accessor(view(times_bytes, static_cast<size_t>(F) * 12), TINYGLTF_TYPE_VEC3, F, tmin, tmax);
