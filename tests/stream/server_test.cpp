@@ -343,6 +343,24 @@ TEST(StreamServer, SessionTableIsBounded) {
   EXPECT_EQ(server.pending(), 1u);
 }
 
+// Runs `server` on a thread while run_client sends `source` to it.
+ClientReport run_client_against(StreamServer& server, std::atomic<bool>& stop, const FrameSource& source,
+                                ClientOptions co) {
+  std::thread th([&] { server.run(); });
+  co.target = server.local().to_string();
+  ClientReport rep;
+  try {
+    rep = run_client(source, co);
+  } catch (...) {
+    stop = true;
+    th.join();
+    throw;
+  }
+  stop = true;
+  th.join();
+  return rep;
+}
+
 TEST(StreamServer, ClientGetsAResultForEveryFrameTheServerDidNotCountAsDropped) {
   REQUIRE_MODEL();
   std::atomic<bool> stop{false};
@@ -351,25 +369,15 @@ TEST(StreamServer, ClientGetsAResultForEveryFrameTheServerDidNotCountAsDropped) 
   o.stop = &stop;
   o.mode = SolveMode::batch;
   StreamServer server(model, o);
-  std::thread th([&] { server.run(); });
   ClientOptions co;
-  co.target = server.local().to_string();
   co.rate_hz = 200;
   co.max_frames = 120;
   co.reorder = 0.1;
   co.loss = 0.05;
   co.label_prefix = "Daniel:";
   co.drain_s = 0.3;
-  ClientReport rep;
-  try {
-    rep = run_client(FrameSource::synthetic(model.config(), 50, 200.0, 0.1, 2), co);
-  } catch (...) {
-    stop = true;
-    th.join();
-    throw;
-  }
-  stop = true;
-  th.join();
+  const ClientReport rep =
+      run_client_against(server, stop, FrameSource::synthetic(model.config(), 50, 200.0, 0.1, 2), co);
   EXPECT_EQ(rep.model_matched, model.num_markers());
   EXPECT_GT(rep.not_sent_loss, 0);
   EXPECT_GT(rep.reordered, 0);
@@ -396,23 +404,13 @@ TEST(StreamServer, StageTimesOfEveryResultAreOrderedOnBothSides) {
   o.stop = &stop;
   o.trace = true;
   StreamServer server(model, o);
-  std::thread th([&] { server.run(); });
   ClientOptions co;
-  co.target = server.local().to_string();
   co.rate_hz = 200;
   co.max_frames = 40;
   co.drain_s = 0.3;
   co.trace = true;
-  ClientReport rep;
-  try {
-    rep = run_client(FrameSource::synthetic(model.config(), 20, 200.0, 0.1, 3), co);
-  } catch (...) {
-    stop = true;
-    th.join();
-    throw;
-  }
-  stop = true;
-  th.join();
+  const ClientReport rep =
+      run_client_against(server, stop, FrameSource::synthetic(model.config(), 20, 200.0, 0.1, 3), co);
   ASSERT_EQ(rep.results, 40);
   ASSERT_EQ(rep.trace.size(), 40u);
   EXPECT_EQ(rep.receive_wait.count, 40);
