@@ -203,7 +203,9 @@ Json run_comparison(const CompareOptions& o) {
         r.prepare_seconds += seconds_since(t0);
         t0 = Clock::now();
         r.method->solve(in, out);
-        sc.solve_seconds += seconds_since(t0);
+        const double inner_setup = r.method->last_solve_setup_seconds();
+        sc.solve_seconds += seconds_since(t0) - inner_setup;
+        r.prepare_seconds += inner_setup;
         sc.solved += W;
         if (static_cast<int>(out.size()) != W)
           throw Error(fmt::format("compare: method '{}' returned {} frames for {}", r.spec.label, out.size(), W));

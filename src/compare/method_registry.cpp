@@ -67,6 +67,15 @@ const std::vector<MethodKind>& method_kinds() {
                  [](const MethodSpec& s, const MethodSettings& m) {
                    return make_ik(CalibrationOptions::Source::Markers, s, m);
                  }},
+      MethodKind{"neighbour-fill", "", true,
+                 "LocalMoCap / RoMo family: rigid-body + temporal fill of the occluded markers (subject from the "
+                 "card's fill options), then a per-frame network (ARG: model folder of arch neighbour-fill)",
+                 compare_detail::make_neighbour_fill},
+      MethodKind{"hybrid", "", true,
+                 "the solver's output as initial guess and occlusion fill of the Ceres IK, subject calibrated from "
+                 "the ground truth of the window's first --calib-frames frames (ARG: openmocap model folder; "
+                 "default models/default)",
+                 compare_detail::make_hybrid},
   };
   return kinds;
 }

@@ -24,4 +24,13 @@ std::unique_ptr<CompareMethod> make_learned(const std::string& arch, const Metho
 std::unique_ptr<CompareMethod> make_ik(CalibrationOptions::Source source, const MethodSpec& spec,
                                        const MethodSettings& settings);
 
+/// The hybrid (baselines/hybrid.hpp): the solver model of the entry's
+/// folder seeds and fills the IK on the subject calibrated from the
+/// window's ground truth (shard_methods.hpp hybrid_shard_solver).
+std::unique_ptr<CompareMethod> make_hybrid(const MethodSpec& spec, const MethodSettings& settings);
+
+/// Neighbour fill + its network (baselines/neighbour_fill_net.hpp), a
+/// model folder of arch "neighbour-fill" with its card's fill options.
+std::unique_ptr<CompareMethod> make_neighbour_fill(const MethodSpec& spec, const MethodSettings& settings);
+
 }  // namespace omc::compare_detail

@@ -58,6 +58,10 @@ const fs::path& denoiser() {
   static const fs::path d = tiny_model("denoiser", "--dense-width 32 --dense-blocks 1");
   return d;
 }
+const fs::path& neighbour_fill() {
+  static const fs::path d = tiny_model("neighbour-fill", "--dense-width 32 --dense-blocks 1 --fill-calib-frames 20");
+  return d;
+}
 const fs::path& no_chain() {
   static const fs::path d = tiny_model("no-chain", "--width 16 --depth 1 --rot-depth 1 --heads 2 --head-hidden 16");
   return d;
@@ -85,15 +89,16 @@ TEST(CompareCli, EveryMethodEndToEndAgreesWithEval) {
   const fs::path out = test::temp_dir("compare_cli_out");
   const fs::path md = out / "cmp.md";
   const auto r = run("compare --quiet --data " + q(tiny_data()) + " --solvers openmocap=" + q(shipped_model()) +
-                     " denoiser=" + q(denoiser()) + " no-chain=" + q(no_chain()) + " --solvers ik-gt,ik-markers --model " +
+                     " denoiser=" + q(denoiser()) + " no-chain=" + q(no_chain()) + " --solvers ik-gt,ik-markers neighbour-fill=" + q(neighbour_fill()) + " hybrid --model " +
                      q(shipped_model()) + " --calib-frames 20 --calib-solve-frames 4 --seed 4 --out " + q(md));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const std::vector<std::string> labels = {"openmocap", "denoiser", "no-chain", "ik-gt", "ik-markers"};
+  const std::vector<std::string> labels = {"openmocap",  "denoiser",       "no-chain", "ik-gt",
+                                           "ik-markers", "neighbour-fill", "hybrid"};
 
   // Markdown: Table 1 without the ablation, Table 2 = solver + ablation, a row per method in the others.
   const std::string text = read_file(md);
   EXPECT_EQ(rows_after(text, "**Table 1 analogue**"),
-            (std::vector<std::string>{"openmocap", "denoiser", "ik-gt", "ik-markers"}));
+            (std::vector<std::string>{"openmocap", "denoiser", "ik-gt", "ik-markers", "neighbour-fill", "hybrid"}));
   EXPECT_EQ(rows_after(text, "**Table 2 analogue"), (std::vector<std::string>{"openmocap", "no-chain"}));
   EXPECT_EQ(rows_after(text, "**Solve speed**"), labels);
   auto fig = rows_after(text, "**Fig. 8 analogue**");
@@ -133,8 +138,10 @@ TEST(CompareCli, EveryMethodEndToEndAgreesWithEval) {
       EXPECT_GT(m["frames_per_second"].get<double>(), 0.0);
     }
   }
-  // IK with ground-truth calibration is in the centimetre range, not lost.
+  // IK with ground-truth calibration and the hybrid are in the centimetre range, not lost.
   EXPECT_LT(j["methods"][3]["conditions"]["ray+random"]["jpe_cm"].get<double>(), 10.0);
+  EXPECT_LT(j["methods"][6]["conditions"]["ray+random"]["jpe_cm"].get<double>(), 10.0);
+  EXPECT_GE(j["methods"][6]["info"]["calls"].get<int>(), 3);
 
   // The ray condition hides exactly the ray-traced samples.
   const fs::path shard = tiny_data() / j["selection"]["shards"][0]["file"].get<std::string>();

@@ -42,13 +42,15 @@ TEST(MethodRegistry, EveryKindIsListedOnceWithItsTable) {
     EXPECT_FALSE(k.description.empty()) << k.name;
     EXPECT_TRUE(k.make) << k.name;
   }
-  for (const char* n : {"openmocap", "denoiser", "no-chain", "coupled", "ik-gt", "ik-markers"})
+  for (const char* n : {"openmocap", "denoiser", "no-chain", "coupled", "ik-gt", "ik-markers", "neighbour-fill", "hybrid"})
     EXPECT_TRUE(names.count(n)) << n;
   EXPECT_EQ(find_method_kind("no-chain", "x").group, "ablation");
   EXPECT_EQ(find_method_kind("coupled", "x").group, "ablation");
   EXPECT_EQ(find_method_kind("openmocap", "x").group, "reference");
   EXPECT_TRUE(find_method_kind("ik-gt", "x").sequential);
   EXPECT_FALSE(find_method_kind("denoiser", "x").sequential);
+  EXPECT_TRUE(find_method_kind("hybrid", "x").sequential);
+  EXPECT_TRUE(find_method_kind("neighbour-fill", "x").sequential);
 }
 
 TEST(MethodRegistry, BadEntriesGiveOneClearError) {

@@ -47,6 +47,10 @@ class CompareMethod {
   virtual void prepare(const MethodInput& input) {}
   /// out.size() = input.frames; a frame it cannot solve has valid = false.
   virtual void solve(const MethodInput& input, std::vector<SolverModel::Output>& out) = 0;
+  /// Seconds of the last solve call that were per-window setup inside it
+  /// (a calibration the method cannot do in prepare): counted as setup,
+  /// not as solve time.
+  virtual double last_solve_setup_seconds() const { return 0.0; }
   /// Free-form facts for the JSON (arch, model folder, options).
   virtual Json info() const { return Json::object(); }
 };

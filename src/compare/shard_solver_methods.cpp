@@ -1,0 +1,109 @@
+// Sequence methods that come as ShardSolvers (baselines/shard_methods.hpp:
+// the hybrid; baselines/neighbour_fill_net.hpp: neighbour fill + network).
+// A ShardSolver reads the shard's M1 / visible, so it is given a copy of the
+// shard cut to the window, with the condition's input in M1 / visible
+// ((0,0,0) where hidden, the shard convention) and the ground truth kept for
+// the subject calibration; nothing after the window can leak into a
+// temporal fill.
+#include <fmt/format.h>
+
+#include <chrono>
+
+#include "methods.hpp"
+#include "openmocap/baselines/neighbour_fill_net.hpp"
+#include "openmocap/baselines/shard_methods.hpp"
+#include "openmocap/core/error.hpp"
+#include "openmocap/train/baseline_nets.hpp"
+
+namespace omc::compare_detail {
+namespace {
+
+template <class T>
+void keep_frames(std::vector<T>& v, int F, int W) {
+  if (F > 0) v.resize(v.size() / static_cast<size_t>(F) * static_cast<size_t>(W));
+}
+
+/// The window [0, W) of `s` with `in`'s markers as its input.
+Shard condition_shard(const MethodInput& in) {
+  if (!in.shard) throw Error("compare: a sequence method needs the window's shard");
+  if (in.first_frame != 0) throw Error("compare: windows start at frame 0");
+  Shard s = *in.shard;
+  const int F = s.frames, W = in.frames;
+  for (auto* v : {&s.M1, &s.M, &s.J_t, &s.J_R, &s.J_local, &s.root_t}) keep_frames(*v, F, W);
+  for (auto* v : {&s.visible, &s.ray_occluded, &s.shifted, &s.cameras}) keep_frames(*v, F, W);
+  s.frames = W;
+  const size_t n = static_cast<size_t>(W) * in.markers;
+  for (size_t i = 0; i < n; ++i) {
+    const bool ok = in.visible[i] && in.positions[i].allFinite();
+    s.visible[i] = ok ? 1 : 0;
+    for (int a = 0; a < 3; ++a) s.M1[3 * i + a] = ok ? in.positions[i][a] : 0.f;
+  }
+  if (s.meta.is_object()) s.meta["file"] = in.shard_file;
+  s.check(in.shard_file);
+  return s;
+}
+
+class ShardSolverMethod final : public CompareMethod {
+ public:
+  ShardSolverMethod(SolverConfig config, Json info) : config_(std::move(config)), info_(std::move(info)) {}
+  ShardSolver solver;
+  ShardLog log;
+  std::shared_ptr<void> keep;  ///< what `solver` refers to (a model)
+
+  const SolverConfig& config() const override { return config_; }
+  void solve(const MethodInput& in, std::vector<SolverModel::Output>& out) override {
+    const Shard s = condition_shard(in);
+    std::vector<int> frames(static_cast<size_t>(in.frames));
+    for (int f = 0; f < in.frames; ++f) frames[f] = f;
+    const size_t before = log.shards.size();
+    solver(s, frames, out);
+    setup_ = 0;
+    for (size_t i = before; i < log.shards.size(); ++i) setup_ += log.shards[i].value("calibration_seconds", 0.0);
+    calls_++;
+  }
+  double last_solve_setup_seconds() const override { return setup_; }
+  Json info() const override {
+    Json j = info_;
+    j["calls"] = calls_;
+    if (!log.shards.empty()) j["last_call"] = log.shards.back();
+    return j;
+  }
+
+ private:
+  SolverConfig config_;
+  Json info_;
+  double setup_ = 0;
+  int calls_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<CompareMethod> make_hybrid(const MethodSpec& spec, const MethodSettings& settings) {
+  const auto dir = model_folder(spec, settings, true);
+  auto model = std::make_shared<SolverModel>(SolverModel::load(dir));
+  ShardSubjectOptions so;
+  so.source = SubjectSource::GroundTruth;
+  so.calibration.frames = settings.calib_frames;
+  HybridOptions ho;
+  ho.ik.max_iterations = settings.ik_iterations;
+  auto m = std::make_unique<ShardSolverMethod>(
+      model->config(), Json{{"model", dir.string()}, {"subject", "gt"}, {"calib_frames", settings.calib_frames},
+                            {"fill_weight", ho.fill_weight}, {"ik_max_iterations", ho.ik.max_iterations}});
+  m->solver = hybrid_shard_solver(*model, so, ho, &m->log);
+  m->keep = model;
+  return m;
+}
+
+std::unique_ptr<CompareMethod> make_neighbour_fill(const MethodSpec& spec, const MethodSettings& settings) {
+  const auto dir = model_folder(spec, settings, false);
+  torch::set_num_threads(1);  // speed is reported per thread
+  auto model = std::make_shared<NeighbourFillModel>(load_neighbour_fill_model(dir));
+  model->nets.train(false);
+  auto m = std::make_unique<ShardSolverMethod>(
+      model->nets.config, Json{{"arch", "neighbour-fill"}, {"model", dir.string()}, {"fill", model->options.to_json()}});
+  m->solver = neighbour_fill_net_shard_solver(model->nets, model->options, &m->log);
+  m->keep = model;
+  return m;
+}
+
+}  // namespace omc::compare_detail
