@@ -45,7 +45,7 @@ Runner register_stream_client(CLI::App& app) {
   sub->add_option("--trace", trace_out, "Write per-result stage times (ns, steady clock) as CSV");
   sub->add_flag("--verbose", verbose, "Progress lines on stderr");
   static bool realtime = false;
-  sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
+  sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 11, one above serve --realtime (needs CAP_SYS_NICE)");
   return [] {
     namespace fs = std::filesystem;
     (void)stream::Endpoint::parse(o.target);  // a typo fails before the model loads
