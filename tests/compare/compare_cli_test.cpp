@@ -10,6 +10,7 @@
 #include "openmocap/core/assets.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "markdown_rows.hpp"
 #include "openmocap/core/json.hpp"
 #include "openmocap/dataset/shard.hpp"
 #include "test_data.hpp"
@@ -67,23 +68,6 @@ const fs::path& no_chain() {
   return d;
 }
 
-/// Labels of the rows of the markdown table that follows `title`.
-std::vector<std::string> rows_after(const std::string& md, const std::string& title) {
-  std::vector<std::string> rows;
-  const auto at = md.find(title);
-  if (at == std::string::npos) return rows;
-  bool in = false;
-  for (const auto lv : split_lines(md.substr(at))) {
-    const std::string l(lv);
-    if (l.rfind("| method", 0) == 0 || l.rfind("|---", 0) == 0) {
-      in = true;
-      continue;
-    }
-    if (in && l.rfind("| ", 0) != 0) break;
-    if (in) rows.push_back(l.substr(2, l.find(" |", 2) - 2));
-  }
-  return rows;
-}
 
 TEST(CompareCli, EveryMethodEndToEndAgreesWithEval) {
   const fs::path out = test::temp_dir("compare_cli_out");
@@ -97,11 +81,11 @@ TEST(CompareCli, EveryMethodEndToEndAgreesWithEval) {
 
   // Markdown: Table 1 without the ablation, Table 2 = solver + ablation, a row per method in the others.
   const std::string text = read_file(md);
-  EXPECT_EQ(rows_after(text, "**Table 1 analogue**"),
+  EXPECT_EQ(test::table_rows_after(text, "**Table 1 analogue**"),
             (std::vector<std::string>{"openmocap", "denoiser", "ik-gt", "ik-markers", "neighbour-fill", "hybrid"}));
-  EXPECT_EQ(rows_after(text, "**Table 2 analogue"), (std::vector<std::string>{"openmocap", "no-chain"}));
-  EXPECT_EQ(rows_after(text, "**Solve speed**"), labels);
-  auto fig = rows_after(text, "**Fig. 8 analogue**");
+  EXPECT_EQ(test::table_rows_after(text, "**Table 2 analogue"), (std::vector<std::string>{"openmocap", "no-chain"}));
+  EXPECT_EQ(test::table_rows_after(text, "**Solve speed**"), labels);
+  auto fig = test::table_rows_after(text, "**Fig. 8 analogue**");
   ASSERT_FALSE(fig.empty());
   fig.pop_back();  // the frames row
   EXPECT_EQ(fig, labels);

@@ -8,6 +8,7 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "markdown_rows.hpp"
 
 namespace omc {
 namespace {
@@ -53,32 +54,15 @@ Json result() {
   return r;
 }
 
-/// Table rows (lines starting "| label |") between `title` and the next blank-line-separated title.
-std::vector<std::string> table_rows(const std::string& md, const std::string& title) {
-  std::vector<std::string> rows;
-  const auto at = md.find(title);
-  if (at == std::string::npos) return rows;
-  bool in_table = false;
-  for (const auto line : split_lines(md.substr(at))) {
-    const std::string l(line);
-    if (l.rfind("| method", 0) == 0 || l.rfind("|---", 0) == 0) {
-      in_table = true;
-      continue;
-    }
-    if (in_table && l.rfind("| ", 0) != 0) break;
-    if (in_table) rows.push_back(l.substr(2, l.find(" |", 2) - 2));
-  }
-  return rows;
-}
 
 TEST(Report, TableOneHasEveryNonAblationRowTableTwoTheAblations) {
   const std::string md = comparison_markdown(result(), ReportOptions{"x.occlusion.svg", 3});
   EXPECT_EQ(md.rfind("### ", 0), 0u);
-  EXPECT_EQ(table_rows(md, "**Table 1 analogue**"), (std::vector<std::string>{"openmocap", "denoiser"}));
-  EXPECT_EQ(table_rows(md, "**Table 2 analogue"), (std::vector<std::string>{"openmocap", "no-chain"}));
-  EXPECT_EQ(table_rows(md, "**Fig. 8 analogue**"),
+  EXPECT_EQ(test::table_rows_after(md, "**Table 1 analogue**"), (std::vector<std::string>{"openmocap", "denoiser"}));
+  EXPECT_EQ(test::table_rows_after(md, "**Table 2 analogue"), (std::vector<std::string>{"openmocap", "no-chain"}));
+  EXPECT_EQ(test::table_rows_after(md, "**Fig. 8 analogue**"),
             (std::vector<std::string>{"openmocap", "denoiser", "no-chain", "frames"}));
-  EXPECT_EQ(table_rows(md, "**Solve speed**"), (std::vector<std::string>{"openmocap", "denoiser", "no-chain"}));
+  EXPECT_EQ(test::table_rows_after(md, "**Solve speed**"), (std::vector<std::string>{"openmocap", "denoiser", "no-chain"}));
   // The numbers, the empty bucket, the split / seeds / command.
   EXPECT_NE(md.find("| openmocap | 2.20 | 14.40 | 1.10 | 7.20 | 220 |"), std::string::npos) << md;
   EXPECT_NE(md.find("n/a / n/a"), std::string::npos);
