@@ -122,7 +122,7 @@ void BM_ShippedModel(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * B);
 }
-BENCHMARK(BM_ShippedModel)->Arg(1)->Arg(64)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ShippedModel)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 #ifdef OPENMOCAP_HAVE_TORCH
 // libtorch forward of the same architecture (fresh weights), the whole
