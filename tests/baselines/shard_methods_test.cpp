@@ -6,6 +6,8 @@
 #if OPENMOCAP_HAVE_TORCH
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "../train/train_fixtures.hpp"
 #include "openmocap/baselines/neighbour_fill_net.hpp"
 #include "openmocap/baselines/shard_methods.hpp"
@@ -87,6 +89,7 @@ TEST(NeighbourFillNet, FillShardCompletesTheInput) {
   NeighbourFillNetOptions o;
   const NeighbourFillResult r = fill_shard(s, o, name);
   std::int64_t hidden_before = 0, hidden_after = 0;
+  std::vector<double> rigid_error;  // m, rigidly placed markers vs the clean ones
   for (size_t i = 0; i < s.visible.size(); ++i) {
     hidden_before += before.visible[i] ? 0 : 1;
     hidden_after += s.visible[i] ? 0 : 1;
@@ -96,12 +99,20 @@ TEST(NeighbourFillNet, FillShardCompletesTheInput) {
     } else if (s.visible[i]) {  // filled: rigidly placed ones near the clean marker
       const Vec3 p(s.M1[i * 3], s.M1[i * 3 + 1], s.M1[i * 3 + 2]), m(s.M[i * 3], s.M[i * 3 + 1], s.M[i * 3 + 2]);
       ASSERT_TRUE(p.allFinite());
-      if (r.rule[i] == FillRule::Rigid) EXPECT_LT((p - m).norm(), 0.05) << i;
+      // One shifted marker among a segment's visible ones can tilt the fit
+      // within its RMS gate: bound the typical error tightly, each loosely.
+      if (r.rule[i] == FillRule::Rigid) {
+        rigid_error.push_back((p - m).norm());
+        EXPECT_LT((p - m).norm(), 0.3) << i;
+      }
     } else {
       for (int a = 0; a < 3; ++a) ASSERT_EQ(s.M1[i * 3 + a], 0.f);  // the shard convention
     }
   }
   ASSERT_GT(hidden_before, 0);
+  ASSERT_FALSE(rigid_error.empty());
+  std::nth_element(rigid_error.begin(), rigid_error.begin() + rigid_error.size() / 2, rigid_error.end());
+  EXPECT_LT(rigid_error[rigid_error.size() / 2], 0.01);
   EXPECT_LT(hidden_after, hidden_before);
   EXPECT_EQ(hidden_after, r.count[static_cast<int>(FillRule::Unfilled)]);
   EXPECT_EQ(layout_of_markers(s.marker_names, name), "cmu41");

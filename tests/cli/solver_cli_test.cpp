@@ -29,10 +29,13 @@ const Fixture& trained() {
   static const Fixture f = [] {
     Fixture x;
     x.root = test::temp_dir("solver_cli");
+    // A fixed folder name: motion ids, and so the shards' seeds, are the same in every process.
+    const fs::path folder = x.root / "tiny";
+    fs::create_directories(folder);
     std::string motions;
     for (const char* n : {"walk_a", "walk_b", "walk_c"}) {
-      fs::copy_file(test::source_dir() / "assets" / "motions" / "walk.bvh", x.root / (std::string(n) + ".bvh"));
-      motions += " " + quote(x.root / (std::string(n) + ".bvh"));
+      fs::copy_file(test::source_dir() / "assets" / "motions" / "walk.bvh", folder / (std::string(n) + ".bvh"));
+      motions += " " + quote(folder / (std::string(n) + ".bvh"));
     }
     x.data = x.root / "data";
     x.synth = test::run_command(cli() + " synth --motions" + motions + " --out " + quote(x.data) +

@@ -30,10 +30,13 @@ test::CommandResult run(const std::string& args) { return test::run_command(cli(
 /// `openmocap synth` on copies of the built-in walk (one take per split when three).
 fs::path synth(const std::string& tag, const std::vector<std::string>& takes, int frames) {
   const fs::path root = test::temp_dir(tag);
+  // A fixed folder name: motion ids, and so the shards' seeds, are the same in every process.
+  const fs::path folder = root / "tiny";
+  fs::create_directories(folder);
   std::string motions;
   for (const auto& t : takes) {
-    fs::copy_file(assets_dir() / "motions" / "walk.bvh", root / (t + ".bvh"));
-    motions += " " + q(root / (t + ".bvh"));
+    fs::copy_file(assets_dir() / "motions" / "walk.bvh", folder / (t + ".bvh"));
+    motions += " " + q(folder / (t + ".bvh"));
   }
   const auto r = run("synth --motions" + motions + " --out " + q(root / "data") + " --body procedural --max-frames " +
                      std::to_string(frames) + " --shapes 1 --seed 3");

@@ -31,10 +31,14 @@ inline const auto* const kTorchOneThread = ::testing::AddGlobalTestEnvironment(n
 inline const std::filesystem::path& tiny_dataset() {
   static const std::filesystem::path dir = [] {
     const std::filesystem::path root = temp_dir("train_data");
+    // The motion ids (and so every shard's seed) come from the folder name:
+    // a fixed one, so that each test process gets the same shards.
+    const std::filesystem::path folder = root / "tiny";
+    std::filesystem::create_directories(folder);
     std::vector<std::filesystem::path> motions;
     for (const char* name : {"walk_a", "walk_b", "walk_c"}) {
-      std::filesystem::copy_file(assets_dir() / "motions" / "walk.bvh", root / (std::string(name) + ".bvh"));
-      motions.push_back(root / (std::string(name) + ".bvh"));
+      std::filesystem::copy_file(assets_dir() / "motions" / "walk.bvh", folder / (std::string(name) + ".bvh"));
+      motions.push_back(folder / (std::string(name) + ".bvh"));
     }
     SynthOptions o;
     o.motions = motions;
