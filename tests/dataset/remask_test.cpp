@@ -201,4 +201,27 @@ TEST(Remask, RealGapMaskOf01_01) {
   EXPECT_THROW(read_real_gap_mask("take.bvh", names), Error);
 }
 
+TEST(RemaskCli, WritesTheDatasetAndRefusesBadInputInOneLine) {
+  const fs::path in = write_dataset("remask_cli_in", {{"train", clean_shard(20, 4, 1)}, {"test", clean_shard(20, 4, 2)}});
+  const fs::path out = test::temp_dir("remask_cli_out");
+  const std::string cli = "'" + test::cli_path().string() + "' remask --no-progress --data '" + in.string() + "' ";
+  const auto ok = test::run_command(cli + "--out '" + out.string() + "' --splits test --json -");
+  ASSERT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_NE(ok.output.find("\"occluded_fraction_after\""), std::string::npos) << ok.output;
+  EXPECT_EQ(ShardReader(out).size(), 1);
+  EXPECT_EQ(ShardReader(out).manifest()["settings"]["remask"]["seed"], 7);  // the source's settings.seed
+  struct Bad {
+    std::string args, says;
+  };
+  for (const Bad& b : {Bad{"--out '" + out.string() + "' --mode real-gaps", "--gaps"},
+                       Bad{"--out '" + out.string() + "' --gaps x.c3d", "--gaps goes with"},
+                       Bad{"--out '" + in.string() + "'", "input dataset"},
+                       Bad{"--out '" + out.string() + "' --mode real-gaps --gaps '" + (in / "missing.c3d").string() + "'",
+                           "missing.c3d"}}) {
+    const auto r = test::run_command(cli + b.args);
+    EXPECT_EQ(r.exit_code, 1) << b.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(b.says), std::string::npos) << b.args << "\n" << r.output;
+  }
+}
+
 }  // namespace
