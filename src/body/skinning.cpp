@@ -30,13 +30,14 @@ void skin_vertices(const BodyInstance& body, SkinWorkspace& ws, bool with_normal
   const Vec3f* P = body.rest_vertices.data();
   const Vec3f* N = body.rest_normals.data();
   Vec3f* out = ws.vertices.data();
+  static_assert(SkinWeights::kMaxInfluences == 4);
   for (int i = 0; i < nv; ++i) {
-    Mat34f A = W[i][0] * M[J[i][0]];
-    for (int k = 1; k < SkinWeights::kMaxInfluences; ++k) {
-      const float w = W[i][k];
-      if (w == 0.f) break;
-      A.noalias() += w * M[J[i][k]];
-    }
+    // All four slots, unused ones with weight 0 on joint 0: no branch to
+    // mispredict, and w * M adds exactly 0 (the profile's hot loop; RESULTS,
+    // "Capture speed").
+    const auto& j = J[i];
+    const auto& w = W[i];
+    const Mat34f A = w[0] * M[j[0]] + w[1] * M[j[1]] + w[2] * M[j[2]] + w[3] * M[j[3]];
     out[i] = A.leftCols<3>() * P[i] + A.col(3);
     if (with_normals) ws.normals[i] = (A.leftCols<3>() * N[i]).normalized();
   }

@@ -5,7 +5,14 @@
 // 20-40x slower; ARCHITECTURE.md, measured facts). Per frame:
 // rtcUpdateGeometryBuffer + rtcCommitGeometry + rtcCommitScene. Occlusion
 // uses rtcOccluded1 with tfar = distance - epsilon.
+//
+// Most body meshes are triangulated quads, so consecutive triangles that share
+// an edge are handed to Embree as one quad whose split is exactly those two
+// triangles (Embree splits quad v0..v3 into v0,v1,v3 and v2,v3,v1): the same
+// surface, half the primitives, and a refit about twice as cheap
+// (docs/RESULTS.md, "Capture speed").
 #include <memory>
+#include <vector>
 
 #include "openmocap/capture/raycaster.hpp"
 #include "raycaster_detail.hpp"
@@ -23,6 +30,48 @@
 
 namespace omc {
 namespace {
+
+/// One Embree quad: four vertex indices and the triangles it stands for
+/// (second = -1 for a lone triangle, stored as v0,v1,v2,v2).
+struct QuadPrimitive {
+  std::array<unsigned, 4> v{};
+  int first = 0;
+  int second = -1;
+};
+
+/// Pairs triangle i with i+1 when i+1 holds i's edge (x,y) as (y,x): then
+/// the quad (y', z', w', x') with the shared edge as Embree's diagonal
+/// reproduces both triangles with their winding.
+std::vector<QuadPrimitive> pair_triangles(const std::array<int, 3>* t, int n) {
+  std::vector<QuadPrimitive> quads;
+  quads.reserve(size_t(n));
+  auto u = [](int x) { return static_cast<unsigned>(x); };
+  for (int i = 0; i < n; ++i) {
+    QuadPrimitive q;
+    q.first = i;
+    q.v = {u(t[i][0]), u(t[i][1]), u(t[i][2]), u(t[i][2])};
+    if (i + 1 < n) {
+      // Find an edge a->b of triangle i (c the third corner) that triangle
+      // i+1 has as b->a (d its third corner): triangles (a,b,c) and (b,a,d).
+      for (int e = 0; e < 3 && q.second < 0; ++e) {
+        const int a = t[i][e], b = t[i][(e + 1) % 3], c = t[i][(e + 2) % 3];
+        for (int f = 0; f < 3; ++f) {
+          if (t[i + 1][f] != b || t[i + 1][(f + 1) % 3] != a) continue;
+          const int d = t[i + 1][(f + 2) % 3];
+          if (d == c) break;  // the same triangle flipped: not a quad
+          // Quad (c, a, d, b): Embree's halves are (c,a,b) = triangle i and
+          // (d,b,a) = triangle i+1, both with their own winding.
+          q.v = {u(c), u(a), u(d), u(b)};
+          q.second = i + 1;
+          break;
+        }
+      }
+    }
+    if (q.second >= 0) ++i;
+    quads.push_back(q);
+  }
+  return quads;
+}
 
 const char* embree_error_name(RTCError e) {
   switch (e) {
@@ -69,16 +118,18 @@ class EmbreeRaycaster final : public Raycaster {
     scene_ = rtcNewScene(dev);
     rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_DYNAMIC);
     rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_LOW);
-    geometry_ = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+    quads_ = pair_triangles(triangles, n_triangles);
+    geometry_ = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_QUAD);
     rtcSetGeometryBuildQuality(geometry_, RTC_BUILD_QUALITY_REFIT);
     vertex_buffer_ = static_cast<float*>(rtcSetNewGeometryBuffer(geometry_, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                                                  3 * sizeof(float), std::max(n_vertices, 1)));
-    auto* index = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geometry_, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                 3 * sizeof(unsigned), std::max(n_triangles, 1)));
+    const size_t n_quads = std::max<size_t>(quads_.size(), 1);
+    auto* index = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geometry_, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT4, 4 * sizeof(unsigned), n_quads));
     check("allocating the mesh buffers");
-    for (int i = 0; i < n_triangles; ++i)
-      for (int c = 0; c < 3; ++c) index[3 * i + c] = static_cast<unsigned>(triangles[i][c]);
-    if (n_triangles == 0) index[0] = index[1] = index[2] = 0;  // degenerate: never hit
+    for (size_t i = 0; i < quads_.size(); ++i)
+      for (int c = 0; c < 4; ++c) index[4 * i + c] = quads_[i].v[c];
+    if (quads_.empty()) index[0] = index[1] = index[2] = index[3] = 0;  // degenerate: never hit
     n_vertices_ = n_vertices;
     n_triangles_ = n_triangles;
     copy_vertices(vertices);
@@ -137,7 +188,9 @@ class EmbreeRaycaster final : public Raycaster {
     rtcIntersect1(scene_, &context, &rh);
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
       out.t = rh.ray.tfar;
-      out.triangle = static_cast<int>(rh.hit.primID);
+      // Embree's quad parametrisation: u + v <= 1 on the first half.
+      const QuadPrimitive& q = quads_[rh.hit.primID];
+      out.triangle = (q.second >= 0 && rh.hit.u + rh.hit.v > 1.f) ? q.second : q.first;
     }
     return out;
   }
@@ -164,6 +217,7 @@ class EmbreeRaycaster final : public Raycaster {
   RTCScene scene_ = nullptr;
   RTCGeometry geometry_ = nullptr;
   float* vertex_buffer_ = nullptr;
+  std::vector<QuadPrimitive> quads_;
 };
 
 }  // namespace

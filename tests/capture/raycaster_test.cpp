@@ -68,6 +68,42 @@ TEST(Raycaster, SingleTriangleBothFacesAndEpsilon) {
   }
 }
 
+// Embree gets consecutive triangles that share an edge as one quad. Every
+// triangle must still be hit where it is and reported under its own index,
+// whatever the pairing: two ways of splitting a quad, a pair with
+// inconsistent winding (not a quad), a lone triangle, and a hole.
+TEST(Raycaster, EveryTriangleIsHitUnderItsOwnIndex) {
+  // A 3 x 1 strip of unit squares in the plane y = 0, x in [0, 3], z in [0, 1].
+  std::vector<Vec3f> v;
+  for (int i = 0; i <= 3; ++i) v.push_back(Vec3f(float(i), 0, 0)), v.push_back(Vec3f(float(i), 0, 1));
+  auto lo = [](int i) { return 2 * i; };
+  auto hi = [](int i) { return 2 * i + 1; };
+  const std::vector<std::array<int, 3>> tris = {
+      {lo(0), lo(1), hi(1)}, {lo(0), hi(1), hi(0)},  // square 0, diagonal lo0-hi1
+      {lo(1), lo(2), hi(1)}, {hi(1), lo(2), hi(2)},  // square 1, the other diagonal
+      {lo(2), lo(3), hi(3)}, {hi(2), lo(2), hi(3)},  // square 2, second half flipped
+  };
+  for (auto k : kinds()) {
+    SCOPED_TRACE(to_string(k));
+    auto rc = make_raycaster(k);
+    rc->set_mesh(v.data(), int(v.size()), tris.data(), int(tris.size()));
+    for (int t = 0; t < int(tris.size()); ++t) {
+      const Vec3f c = (v[tris[t][0]] + v[tris[t][1]] + v[tris[t][2]]) / 3.f;
+      const Vec3f cam = c + Vec3f(0.01f, -2.f, 0.02f);
+      const RayHit h = rc->nearest_hit(cam, (c - cam).normalized(), 10.f);
+      ASSERT_TRUE(h.hit()) << "triangle " << t;
+      EXPECT_EQ(h.triangle, t);
+      EXPECT_TRUE(rc->occluded(cam, c + Vec3f(0, 1, 0), 1e-3f)) << "triangle " << t;
+    }
+    // Beyond the strip, and through a point no triangle covers.
+    EXPECT_FALSE(rc->occluded(Vec3f(3.5f, -2, 0.5f), Vec3f(3.5f, 1, 0.5f), 1e-3f));
+    std::vector<std::array<int, 3>> holed(tris.begin(), tris.begin() + 5);
+    rc->set_mesh(v.data(), int(v.size()), holed.data(), int(holed.size()));
+    EXPECT_FALSE(rc->nearest_hit(Vec3f(2.2f, -2, 0.8f), Vec3f(0, 1, 0), 10.f).hit());
+    EXPECT_EQ(rc->nearest_hit(Vec3f(2.8f, -2, 0.2f), Vec3f(0, 1, 0), 10.f).triangle, 4);
+  }
+}
+
 TEST(Raycaster, BadMeshIsRejected) {
   for (auto k : kinds()) {
     auto rc = make_raycaster(k);
