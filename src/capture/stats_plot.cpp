@@ -8,26 +8,13 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "openmocap/core/text.hpp"
 
 namespace omc {
 
 namespace {
 
 const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"};
-
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
 
 std::string bin_label(const std::vector<int>& lb, size_t i) {
   if (i + 1 == lb.size()) return fmt::format(">{}", lb[i] - 1);
@@ -75,12 +62,12 @@ std::string stats_svg(const std::vector<StatsSeries>& series, const StatsPlotOpt
       "font-family=\"sans-serif\" font-size=\"11\">\n",
       W, total_h, W, total_h);
   svg += fmt::format("<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"white\"/>\n", W, total_h);
-  svg += fmt::format("<text x=\"{}\" y=\"18\" font-size=\"15\" text-anchor=\"middle\">{}</text>\n", W / 2, esc(o.title));
+  svg += fmt::format("<text x=\"{}\" y=\"18\" font-size=\"15\" text-anchor=\"middle\">{}</text>\n", W / 2, xml_escape(o.title));
   // Legend.
   for (size_t si = 0; si < S; ++si) {
     int x = left + static_cast<int>(si) * 220;
     svg += fmt::format("<rect x=\"{}\" y=\"24\" width=\"10\" height=\"10\" fill=\"{}\"/>", x, kColours[si % 6]);
-    svg += fmt::format("<text x=\"{}\" y=\"33\">{}</text>\n", x + 14, esc(series[si].label));
+    svg += fmt::format("<text x=\"{}\" y=\"33\">{}</text>\n", x + 14, xml_escape(series[si].label));
   }
 
   // (a) per-marker occlusion probability.
@@ -103,11 +90,11 @@ std::string stats_svg(const std::vector<StatsSeries>& series, const StatsPlotOpt
       double x = left + k * slot + slot * 0.1 + si * bw;
       svg += fmt::format("<rect class=\"bar\" x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" fill=\"{}\">"
                          "<title>{} {}: {:.4f}</title></rect>\n",
-                         x, y0 - h, bw, h, kColours[si % 6], esc(series[si].label), esc(shown[k]), p);
+                         x, y0 - h, bw, h, kColours[si % 6], xml_escape(series[si].label), xml_escape(shown[k]), p);
     }
     double cx = left + (k + 0.5) * slot;
     svg += fmt::format("<text x=\"{:.1f}\" y=\"{}\" font-size=\"8\" text-anchor=\"end\" transform=\"rotate(-90 {:.1f} {})\">{}</text>\n",
-                       cx + 3, y0 + 4, cx + 3, y0 + 4, esc(shown[k]));
+                       cx + 3, y0 + 4, cx + 3, y0 + 4, xml_escape(shown[k]));
   }
   svg += fmt::format("<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n</g>\n", left, y0, left + plot_w, y0);
 
@@ -138,10 +125,10 @@ std::string stats_svg(const std::vector<StatsSeries>& series, const StatsPlotOpt
       double x = left + b * bslot + bslot * 0.1 + si * gbw;
       svg += fmt::format("<rect class=\"bar\" x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" fill=\"{}\">"
                          "<title>{} {} frames: {} gaps</title></rect>\n",
-                         x, y, gbw, y1 - y, kColours[si % 6], esc(series[si].label), bin_label(lb, b), counts[si][b]);
+                         x, y, gbw, y1 - y, kColours[si % 6], xml_escape(series[si].label), bin_label(lb, b), counts[si][b]);
     }
     svg += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", left + (b + 0.5) * bslot, y1 + 16,
-                       esc(bin_label(lb, b)));
+                       xml_escape(bin_label(lb, b)));
   }
   svg += fmt::format("<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n</g>\n", left, y1, left + plot_w, y1);
   svg += "</svg>\n";

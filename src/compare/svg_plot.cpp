@@ -7,26 +7,10 @@
 #include <cmath>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/text.hpp"
 
 namespace omc {
 namespace {
-
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    const char* r = c == '&'    ? "&amp;"
-                    : c == '<'  ? "&lt;"
-                    : c == '>'  ? "&gt;"
-                    : c == '"'  ? "&quot;"
-                    : c == '\'' ? "&apos;"
-                                : nullptr;
-    if (r)
-      o += r;
-    else
-      o += c;
-  }
-  return o;
-}
 
 // Colour-blind-friendly palette (Okabe-Ito), then greys.
 const char* colour(size_t i) {
@@ -75,7 +59,7 @@ std::string render_svg(const LinePlot& p) {
       "font-family=\"sans-serif\" font-size=\"12\">\n",
       W, H, W, H);
   o += fmt::format("<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"white\"/>\n", W, H);
-  o += fmt::format("<text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n", W / 2, esc(p.title));
+  o += fmt::format("<text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n", W / 2, xml_escape(p.title));
   for (int pi = 0; pi < static_cast<int>(p.panels.size()); ++pi) {
     const PlotPanel& panel = p.panels[pi];
     const int x0 = pi * (ml + pw + mr) + ml, y0 = mt;
@@ -88,9 +72,9 @@ std::string render_svg(const LinePlot& p) {
     const double step = ticks.size() > 1 ? ticks[1] - ticks[0] : 1;
     auto X = [&](int i) { return x0 + (nx <= 1 ? pw / 2.0 : pw * (0.5 + i) / nx); };
     auto Y = [&](double v) { return y0 + ph - ph * v / top; };
-    o += fmt::format("<g id=\"{}\" class=\"panel\">\n", esc(panel.id));
+    o += fmt::format("<g id=\"{}\" class=\"panel\">\n", xml_escape(panel.id));
     o += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\">{}</text>\n", x0 + pw / 2,
-                     y0 - 10, esc(panel.title));
+                     y0 - 10, xml_escape(panel.title));
     for (double t : ticks) {
       o += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#e0e0e0\"/>\n", x0, Y(t),
                        x0 + pw, Y(t));
@@ -102,11 +86,11 @@ std::string render_svg(const LinePlot& p) {
     o += fmt::format("<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n", x0, y0, x0, y0 + ph);
     for (int i = 0; i < nx; ++i)
       o += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", X(i), y0 + ph + 18,
-                       esc(p.x_labels[i]));
+                       xml_escape(p.x_labels[i]));
     o += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", x0 + pw / 2, y0 + ph + 40,
-                     esc(p.x_label));
+                     xml_escape(p.x_label));
     o += fmt::format("<text transform=\"translate({},{}) rotate(-90)\" text-anchor=\"middle\">{}</text>\n", x0 - 45,
-                     y0 + ph / 2, esc(panel.y_label));
+                     y0 + ph / 2, xml_escape(panel.y_label));
     for (size_t si = 0; si < panel.series.size(); ++si) {
       const PlotSeries& s = panel.series[si];
       std::string pts;
@@ -115,11 +99,11 @@ std::string render_svg(const LinePlot& p) {
       o += fmt::format(
           "<polyline class=\"series\" data-series=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\" "
           "points=\"{}\"/>\n",
-          esc(s.name), colour(si), pts);
+          xml_escape(s.name), colour(si), pts);
       for (int i = 0; i < nx; ++i)
         if (std::isfinite(s.y[i]))
           o += fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3\" fill=\"{}\"><title>{}: {:.3f}</title></circle>\n",
-                           X(i), Y(s.y[i]), colour(si), esc(s.name), s.y[i]);
+                           X(i), Y(s.y[i]), colour(si), xml_escape(s.name), s.y[i]);
     }
     o += "</g>\n";
   }
@@ -131,7 +115,7 @@ std::string render_svg(const LinePlot& p) {
       const int y = ly + 20 * static_cast<int>(si);
       o += fmt::format("<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{}\" stroke-width=\"2\"/>\n", ml, y,
                        ml + 30, y, colour(si));
-      o += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", ml + 38, y + 4, esc(p.panels.front().series[si].name));
+      o += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", ml + 38, y + 4, xml_escape(p.panels.front().series[si].name));
     }
     o += "</g>\n";
   }

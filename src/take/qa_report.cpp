@@ -8,6 +8,7 @@
 #include <map>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/markers/marker_layout.hpp"
 
 namespace omc {
@@ -52,18 +53,6 @@ Json ranges_json(const std::vector<Range>& rs, int max_ranges, double fps, bool 
     a.push_back(r);
   }
   return a;
-}
-
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
 }
 
 std::string mm(const Json& v) { return v.is_number() ? fmt::format("{:.1f}", v.get<double>() * 1000.0) : "-"; }
@@ -370,19 +359,19 @@ std::string qa_html(const Json& r) {
   const Json& t = r.at("take");
   std::string h;
   h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>QA: " +
-       esc(t.value("source", std::string("take"))) + "</title>\n<style>\n"
+       xml_escape(t.value("source", std::string("take"))) + "</title>\n<style>\n"
        "body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222}h1{font-size:1.4em}h2{font-size:1.15em;"
        "margin-top:1.6em}table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:2px 6px;"
        "text-align:right}th{background:#f0f0f0}td.l,th.l{text-align:left}.bad{background:#fdd}.warn{background:#ffe9b3}"
        ".ok{background:#e6f6e6}.bar{display:inline-block;height:10px;background:#c33;vertical-align:middle}"
        "code{background:#f4f4f4;padding:0 3px}.small{color:#666;font-size:12px}\n</style></head><body>\n";
-  h += "<h1>Take QA report</h1>\n<p><code>" + esc(t.value("source", std::string())) + "</code> (" +
-       esc(t.value("format", std::string())) + "), " + fmt::format("{} frames at {} Hz, {} solved", t["frames"].get<int>(),
+  h += "<h1>Take QA report</h1>\n<p><code>" + xml_escape(t.value("source", std::string())) + "</code> (" +
+       xml_escape(t.value("format", std::string())) + "), " + fmt::format("{} frames at {} Hz, {} solved", t["frames"].get<int>(),
                                                                       t["fps"].get<double>(), t["valid_frames"].get<int>()) +
        "</p>\n";
   h += "<table>";
   auto row = [&](const std::string& k, const std::string& v, const char* cls = "") {
-    h += std::string("<tr><th class=\"l\">") + esc(k) + "</th><td class=\"l " + cls + "\">" + esc(v) + "</td></tr>\n";
+    h += std::string("<tr><th class=\"l\">") + xml_escape(k) + "</th><td class=\"l " + cls + "\">" + xml_escape(v) + "</td></tr>\n";
   };
   for (const char* k : {"units", "units_reason", "up", "up_reason", "model", "layout", "first_frame"})
     if (t.contains(k)) row(k, t[k].is_string() ? t[k].get<std::string>() : t[k].dump());
@@ -435,12 +424,12 @@ std::string qa_html(const Json& r) {
         "<tr><td class=\"l\">{}</td><td class=\"{}\">{:.2f}</td><td class=\"l\"><span class=\"bar\" style=\"width:{}px\">"
         "</span></td><td class=\"l small\">{}</td><td>{}</td><td>{} / {:.3f}</td><td>{}</td><td class=\"l small\">{}</td><td>{}</td><td>{}</td>"
         "<td>{}</td><td class=\"{}\">{}</td><td class=\"l small\">{}</td></tr>\n",
-        esc(m["name"].get<std::string>()), gp >= 99.999 ? "bad" : (gp > 10 ? "warn" : ""), gp,
+        xml_escape(m["name"].get<std::string>()), gp >= 99.999 ? "bad" : (gp > 10 ? "warn" : ""), gp,
         static_cast<int>(std::round(gp)),
-        esc(m["attached_to"].is_string() ? m["attached_to"].get<std::string>() : std::string("-")), m["gaps"].get<std::int64_t>(), m["longest_gap_frames"].get<int>(),
-        m["longest_gap_s"].get<double>(), m["filled"].get<std::int64_t>(), esc(fr), mm(m["residual_m"]["median"]),
+        xml_escape(m["attached_to"].is_string() ? m["attached_to"].get<std::string>() : std::string("-")), m["gaps"].get<std::int64_t>(), m["longest_gap_frames"].get<int>(),
+        m["longest_gap_s"].get<double>(), m["filled"].get<std::int64_t>(), xml_escape(fr), mm(m["residual_m"]["median"]),
         mm(m["residual_m"]["p95"]), mm(m["residual_m"]["max"]), spiky ? "warn" : "", m["spike_frames"].get<std::int64_t>(),
-        esc(sr));
+        xml_escape(sr));
   }
   h += "</table>\n";
 
@@ -451,7 +440,7 @@ std::string qa_html(const Json& r) {
     h += "<table><tr><th class=\"l\">markers</th><th>first</th><th>last</th><th>frames</th><th>max mm</th></tr>\n";
     for (const auto& x : r["swaps"])
       h += fmt::format("<tr><td class=\"l\">{} &lt;-&gt; {}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.0f}</td></tr>\n",
-                       esc(x["a"].get<std::string>()), esc(x["b"].get<std::string>()), x["first"].get<int>(),
+                       xml_escape(x["a"].get<std::string>()), xml_escape(x["b"].get<std::string>()), x["first"].get<int>(),
                        x["last"].get<int>(), x["frames"].get<int>(), x["max_m"].get<double>() * 1000);
     h += "</table>\n";
   }
@@ -464,7 +453,7 @@ std::string qa_html(const Json& r) {
     const double pct = b["std_percent"].get<double>();
     h += fmt::format("<tr><td class=\"l\">{} - {}</td><td>{}</td><td>{}</td><td class=\"{}\">{:.1f}</td><td>{}</td>"
                      "<td>{}</td></tr>\n",
-                     esc(b["parent"].get<std::string>()), esc(b["joint"].get<std::string>()), mm(b["mean_m"]),
+                     xml_escape(b["parent"].get<std::string>()), xml_escape(b["joint"].get<std::string>()), mm(b["mean_m"]),
                      mm(b["std_m"]), pct > 10 ? "bad" : (pct > 5 ? "warn" : ""), pct, mm(b["min_m"]), mm(b["max_m"]));
   }
   h += "</table>\n<p class=\"small\">Written by openmocap solve.</p>\n</body></html>\n";

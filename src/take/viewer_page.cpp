@@ -13,6 +13,7 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/take/exports.hpp"
 
 namespace omc {
@@ -238,21 +239,6 @@ std::string escape_script_text(std::string_view js) {
   return out;
 }
 
-std::string escape_html(std::string_view text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
 Json viewer_page_data(const Json& s, const ViewerPageOptions& o) {
   if (!s.is_object()) fail(o, "not an openmocap solve result (expected a JSON object)");
   if (!s.contains("format") || !s["format"].is_string() || s["format"].get<std::string>() != "openmocap-solve")
@@ -371,7 +357,7 @@ std::string page_html(const Json& data) {
   html += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
           "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
           "<meta name=\"generator\" content=\"openmocap view\">\n<title>";
-  html += escape_html(title);
+  html += xml_escape(title);
   html += "</title>\n</head>\n<body>\n<noscript>This page needs JavaScript and WebGL to show the take.</noscript>\n"
           "<script id=\"omc-data\" type=\"application/json\">";
   // nlohmann's dump rejects invalid UTF-8 in names; "replace" keeps the page

@@ -77,7 +77,6 @@ TEST(ViewerPage, ScriptEscapingBreaksOnlyClosingTags) {
   EXPECT_EQ(escape_script_text("var s='</script>';"), "var s='<\\/script>';");
   EXPECT_EQ(escape_script_text("a</SCRIPT b</sCrIpT"), "a<\\/SCRIPT b<\\/sCrIpT");
   EXPECT_EQ(escape_script_text("if(a</scrip)x</"), "if(a</scrip)x</");
-  EXPECT_EQ(escape_html("<b a=\"x\">&'"), "&lt;b a=&quot;x&quot;&gt;&amp;&#39;");
 }
 
 TEST(ViewerPage, DataPacksFramesAsFloat32WithNaNForMissing) {

@@ -2,7 +2,7 @@
 // Text helpers shared by the readers and writers: whole-token,
 // locale-independent number parsing (no exceptions), ASCII case folding
 // (file formats name things in ASCII; the C locale's tolower is not wanted
-// for bytes >= 0x80), and length units.
+// for bytes >= 0x80), length units, and XML / HTML escaping.
 #include <charconv>
 #include <optional>
 #include <string>
@@ -55,6 +55,25 @@ inline std::optional<double> parse_length_unit(std::string_view u) {
   if (iequals(u, "m") || iequals(u, "meters") || iequals(u, "metres")) return 1.0;
   if (iequals(u, "in") || iequals(u, "inch") || iequals(u, "inches")) return 0.0254;
   return std::nullopt;
+}
+
+/// Text made safe for XML and HTML element content and attribute values
+/// (either quote): & < > " ' become entities; "&#39;" rather than "&apos;",
+/// which HTML 4 lacks. Other bytes, UTF-8 included, pass unchanged.
+inline std::string xml_escape(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out += c;
+    }
+  }
+  return out;
 }
 
 }  // namespace omc

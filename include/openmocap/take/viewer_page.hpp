@@ -57,8 +57,6 @@ std::string escape_json_for_script(std::string_view json);
 /// Script text made safe inside <script>: "</script" (any case) becomes
 /// "<\/script", which means the same in JS strings, regexes and comments.
 std::string escape_script_text(std::string_view js);
-/// Text for HTML element content and attribute values.
-std::string escape_html(std::string_view text);
 /// Standard base64 (RFC 4648, with padding).
 std::string base64_encode(std::string_view bytes);
 /// Its inverse; nullopt for text that is not standard padded base64.
