@@ -13,6 +13,7 @@
 #include "openmocap/io/c3d_writer.hpp"
 #include "openmocap/io/motion_file.hpp"
 #include "openmocap/io/trc.hpp"
+#include "openmocap/take/exports.hpp"
 
 namespace omc::cli {
 namespace {
@@ -138,9 +139,10 @@ Runner register_convert(CLI::App& app) {
       cut_motion.root_positions[f] = m.root_positions[first + f];
       for (int j = 0; j < m.joints; ++j) cut_motion.rotation(f, j) = m.rotation(first + f, j);
     }
-    BvhWriteOptions o;
-    o.units_per_metre = units == "cm" ? 100 : units == "mm" ? 1000 : units == "in" ? 1 / 0.0254 : 1;
-    o.y_up = up == "y";
+    BvhExportOptions axes;
+    axes.units = units;
+    axes.up = up;
+    BvhWriteOptions o = bvh_write_options(axes);
     o.precision = precision;
     write_bvh(output, mf.skeleton, cut_motion, o);
     fmt::print("{}: {} frames, {} joints -> {}\n", input, n, mf.skeleton.size(), output);

@@ -17,11 +17,13 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "openmocap/body/body.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "openmocap/core/text.hpp"
 #include "openmocap/io/c3d_writer.hpp"
 #include "openmocap/take/viewer_page.hpp"
 
@@ -31,11 +33,9 @@ namespace fs = std::filesystem;
 
 namespace {
 double units_per_metre(const std::string& u) {
-  if (u == "cm") return 100.0;
-  if (u == "m") return 1.0;
-  if (u == "mm") return 1000.0;
-  if (u == "in") return 1.0 / 0.0254;
-  throw Error("BVH units must be cm, m, mm or in (got '" + u + "')");
+  const std::optional<double> metres = parse_length_unit(u);
+  if (!metres) throw Error("BVH units must be cm, m, mm, dm or in (got '" + u + "')");
+  return 1.0 / *metres;
 }
 bool y_up(const std::string& up) {
   if (up == "y") return true;

@@ -302,7 +302,15 @@ TEST(TakeExport, BvhRoundTripEveryUpAndUnit) {
     }
   BvhExportOptions bad;
   bad.units = "ft";
-  EXPECT_THROW(bvh_write_options(bad), Error);
+  try {
+    bvh_write_options(bad);
+    ADD_FAILURE() << "ft accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("BVH units must be cm, m, mm, dm or in (got 'ft')"), std::string::npos)
+        << e.what();
+  }
+  bad.units = "Millimetres";  // the spellings parse_length_unit knows
+  EXPECT_DOUBLE_EQ(bvh_write_options(bad).units_per_metre, 1000.0);
   bad.units = "cm";
   bad.up = "x";
   EXPECT_THROW(bvh_write_options(bad), Error);

@@ -24,7 +24,7 @@ struct BodyInstance;
 
 struct BvhExportOptions {
   std::string up = "y";      ///< "y" (BVH/Blender convention) or "z"
-  std::string units = "cm";  ///< "cm" (CMU BVH), "m", "mm" or "in"
+  std::string units = "cm";  ///< "cm" (CMU BVH), "m", "mm", "in" (any unit parse_length_unit knows)
 };
 /// The BvhWriteOptions for these options; throws omc::Error for an unknown
 /// axis or unit.
