@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "torch_missing.hpp"
 #include "openmocap/core/assets.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
@@ -61,10 +62,7 @@ Runner register_eval(CLI::App& app) {
     return 0;
   };
 #else
-  return [] {
-    throw Error("eval: this build has no libtorch, so no train module (install libtorch-dev and re-run cmake)");
-    return 1;
-  };
+  return torch_missing_runner("eval", "train");
 #endif
 }
 

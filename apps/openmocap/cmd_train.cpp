@@ -9,6 +9,7 @@
 #include <iterator>
 
 #include "commands.hpp"
+#include "torch_missing.hpp"
 #include "openmocap/core/error.hpp"
 #if OPENMOCAP_HAVE_TORCH
 #include "openmocap/baselines/neighbour_fill_net.hpp"
@@ -128,10 +129,7 @@ Runner register_train(CLI::App& app) {
     return 0;
   };
 #else
-  return [] {
-    throw Error("train: this build has no libtorch (install libtorch-dev and re-run cmake)");
-    return 1;
-  };
+  return torch_missing_runner("train", "train");
 #endif
 }
 
