@@ -37,6 +37,12 @@ void skin_vertices(const BodyInstance& body, SkinWorkspace& ws, bool with_normal
     // "Capture speed").
     const auto& j = J[i];
     const auto& w = W[i];
+    if (w[1] == 0.f) {  // one influence (62% of the MakeHuman vertices): a rigid transform
+      const Mat34f& A = M[j[0]];
+      out[i] = A.leftCols<3>() * P[i] + A.col(3);
+      if (with_normals) ws.normals[i] = (A.leftCols<3>() * N[i]).normalized();
+      continue;
+    }
     const Mat34f A = w[0] * M[j[0]] + w[1] * M[j[1]] + w[2] * M[j[2]] + w[3] * M[j[3]];
     out[i] = A.leftCols<3>() * P[i] + A.col(3);
     if (with_normals) ws.normals[i] = (A.leftCols<3>() * N[i]).normalized();

@@ -131,3 +131,37 @@ TEST(BodyFactory, DefaultFallsBackToProcedural) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/makehuman/mesh/base.obj.gz"), std::string::npos) << e.what();
   }
 }
+
+// skin_vertices has fast paths (one influence; all four slots blended
+// without a branch): every vertex, with every number of influences, must
+// equal the textbook LBS sum over its weights, positions and normals.
+TEST(Skinning, EqualsReferenceLbsForEveryInfluenceCount) {
+  auto b = ProceduralModel().build();
+  std::vector<Quat> local(b->joint_count(), Quat::Identity());
+  for (int j = 0; j < b->joint_count(); ++j)
+    local[j] = Quat(Eigen::AngleAxisd(0.05 + 0.4 * std::sin(1.7 * j), Vec3(std::cos(j), 0.5, std::sin(2.0 * j)).normalized()));
+  Pose pose;
+  forward_kinematics(b->skeleton, local, Vec3(0.3, -0.2, 0.95), pose);
+  SkinWorkspace ws;
+  skin(*b, pose, ws, true);
+  int by_count[SkinWeights::kMaxInfluences + 1] = {};
+  for (int i = 0; i < b->vertex_count(); ++i) {
+    Vec3 p = Vec3::Zero(), n = Vec3::Zero();
+    int count = 0;
+    for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) {
+      const double w = b->weights.weights[i][k];
+      if (w == 0.0) continue;
+      ++count;
+      const int j = b->weights.joints[i][k];
+      const Mat3 R = pose.rotations[j].toRotationMatrix();
+      p += w * (R * (b->rest_vertices[i].cast<double>() - b->rest_joints[j]) + pose.positions[j]);
+      n += w * (R * b->rest_normals[i].cast<double>());
+    }
+    ++by_count[count];
+    ASSERT_LT((ws.vertices[i].cast<double>() - p).norm(), 2e-5) << "vertex " << i << ", " << count << " influences";
+    ASSERT_LT((ws.normals[i].cast<double>() - n.normalized()).norm(), 1e-4) << "vertex " << i;
+  }
+  // The body exercises the one-influence path and blended ones.
+  EXPECT_GT(by_count[1], 0);
+  EXPECT_GT(by_count[2] + by_count[3] + by_count[4], 0);
+}
