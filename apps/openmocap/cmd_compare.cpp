@@ -1,7 +1,9 @@
 // openmocap compare: every method on the same test frames under each test
 // condition (compare/comparison.hpp); writes the markdown fragment (Table 1
 // and 2 analogues, Fig. 8 analogue, solve speed, split / seeds / command),
-// the Fig. 8 SVG and the full JSON.
+// the Fig. 8 SVG and the full JSON. With --real-take: every method on a real
+// take scored against its ASF/AMC reference solve (compare/real_take.hpp),
+// its own marked section of --out and a JSON.
 #include <fmt/format.h>
 
 #include <fstream>
@@ -13,6 +15,7 @@
 #include "openmocap/core/json.hpp"
 #if OPENMOCAP_HAVE_TORCH
 #include "openmocap/compare/comparison.hpp"
+#include "openmocap/compare/real_take.hpp"
 #include "openmocap/compare/report.hpp"
 #endif
 
@@ -68,6 +71,53 @@ std::filesystem::path beside(const std::filesystem::path& out, const std::string
   return out.parent_path() / (out.stem().string() + suffix);
 }
 
+/// The --out document read back (empty when new); throws for a broken mark
+/// before the (long) run.
+std::string existing_document(const std::filesystem::path& md_path, const std::string& begin, const std::string& end) {
+  if (!std::filesystem::exists(md_path)) return {};
+  std::string doc = read_file(md_path);
+  try {
+    splice_marked(doc, "", begin, end);
+  } catch (const Error& e) {
+    throw Error::in_file(md_path.string(), e.what());
+  }
+  return doc;
+}
+
+/// The --real-take run: `o` gives --max-frames and the method settings.
+int run_real_take(const std::string& take, const std::string& reference, int window, const std::vector<std::string>& solvers,
+                  const CompareOptions& o, const std::string& model, const std::string& out,
+                  const std::string& json_out, bool quiet) {
+  namespace fs = std::filesystem;
+  if (reference.empty()) throw Error("compare: --real-take needs --reference SKELETON.asf:MOTION.amc");
+  RealTakeCompareOptions r;
+  r.take = take;
+  std::tie(r.asf, r.amc) = parse_reference_spec(reference);
+  r.solvers = split_commas(solvers);
+  r.methods = o.methods;
+  r.methods.default_model = model;
+  r.take_options.max_frames = o.max_frames;
+  r.window = window;
+  r.command = command_line();
+  if (!quiet) r.log = [](const std::string& line) { std::cerr << line << "\n"; };
+  const fs::path md_path = out;
+  const fs::path json_path = json_out.empty() ? beside(md_path, ".real-take.json") : fs::path(json_out);
+  const std::string existing = existing_document(md_path, kRealTakeBegin, kRealTakeEnd);
+  const Json res = run_real_take_comparison(r);
+  if (!md_path.parent_path().empty()) fs::create_directories(md_path.parent_path());
+  write_file_atomic(md_path, splice_marked(existing, real_take_markdown(res), kRealTakeBegin, kRealTakeEnd));
+  save_json(json_path, res);
+  auto v = [](const Json& x) { return x.is_number() ? fmt::format("{:.2f}", x.get<double>()) : std::string("n/a"); };
+  for (const auto& m : res["methods"])
+    fmt::print("{:<26} JPE {} cm  offset-free {} cm  offset-free JOE {} deg  {} frames\n",
+               m["label"].get<std::string>(), v(m["jpe_cm"]), v(m["jpe_offset_free_cm"]), v(m["joe_offset_free_deg"]),
+               m["frames"].get<int>());
+  for (const auto& s : res["skipped"])
+    fmt::print("{:<26} skipped: {}\n", s["label"].get<std::string>(), s["reason"].get<std::string>());
+  fmt::print("compare: wrote {}, {}\n", md_path.string(), json_path.string());
+  return 0;
+}
+
 }  // namespace
 #endif
 
@@ -81,14 +131,26 @@ Runner register_compare(CLI::App& app) {
   static bool quiet = false;
   std::string kinds;
   for (const auto& k : method_kinds()) kinds += "\n  " + k.name + ": " + k.description;
-  sub->add_option("--data", data, "Dataset folders (manifest.json each)")->required()->expected(1, -1);
+  static std::string real_take, reference;
+  static int window = 0;
+  auto* data_opt = sub->add_option("--data", data, "Dataset folders (manifest.json each); required unless --real-take")
+                       ->expected(1, -1);
+  auto* real_opt = sub->add_option("--real-take", real_take,
+                                   "A real take (C3D, TRC, ...) scored against --reference instead of --data: JPE, "
+                                   "offset-free JPE / JOE per method");
+  real_opt->excludes(data_opt);
+  sub->add_option("--reference", reference, "Reference solve of --real-take: SKELETON.asf:MOTION.amc (same frames)")
+      ->needs(real_opt);
+  sub->add_option("--window", window, "--real-take: frames per window handed to a method (0: the whole take)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs(real_opt);
   sub->add_option("--solvers", solvers,
                   "Methods, KIND[@TAG][=ARG] each (space or comma separated); default openmocap ik-gt. Kinds:" + kinds)
       ->expected(1, -1);
   sub->add_option("--out", out, "Markdown file: its compare section is replaced (or appended; a new file is "
                                 "created)")
       ->required();
-  sub->add_option("--json", json_out, "Full result JSON (default: beside --out, <stem>.compare.json)");
+  sub->add_option("--json", json_out, "Full result JSON (default: beside --out, <stem>.compare.json; --real-take: <stem>.real-take.json)");
   sub->add_option("--svg", svg_out, "Fig. 8 plot (default: beside --out, <stem>.occlusion.svg)");
   sub->add_option("--split", o.split, "Split to test on")->check(CLI::IsMember({"train", "val", "test", "all"}));
   sub->add_option("--max-shards", o.max_shards, "Evenly spaced shards of the split (0: all)")
@@ -115,6 +177,8 @@ Runner register_compare(CLI::App& app) {
   sub->add_flag("--quiet", quiet, "No progress lines");
   return [] {
     namespace fs = std::filesystem;
+    if (!real_take.empty()) return run_real_take(real_take, reference, window, solvers, o, model, out, json_out, quiet);
+    if (data.empty()) throw Error("compare: --data is required (or --real-take TAKE --reference SS.asf:SS_TT.amc)");
     o.data.assign(data.begin(), data.end());
     o.solvers = split_commas(solvers);
     o.conditions.clear();
@@ -128,15 +192,7 @@ Runner register_compare(CLI::App& app) {
     const fs::path json_path = json_out.empty() ? beside(md_path, ".compare.json") : fs::path(json_out);
     const fs::path svg_path = svg_out.empty() ? beside(md_path, ".occlusion.svg") : fs::path(svg_out);
     // Fail on a bad --out before the (long) run.
-    std::string existing;
-    if (fs::exists(md_path)) {
-      existing = read_file(md_path);
-      try {
-        splice_fragment(existing, "");
-      } catch (const Error& e) {
-        throw Error::in_file(md_path.string(), e.what());
-      }
-    }
+    const std::string existing = existing_document(md_path, kCompareBegin, kCompareEnd);
 
     const Json r = run_comparison(o);
     ReportOptions ro;
