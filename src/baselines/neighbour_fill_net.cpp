@@ -50,13 +50,15 @@ std::string layout_of_markers(const std::vector<std::string>& names, const std::
   throw Error::in_file(where, "its markers are not those of any built-in layout (the fill needs their bones)");
 }
 
-NeighbourFillResult fill_shard(Shard& s, const NeighbourFillNetOptions& o, const std::string& name) {
+NeighbourFillResult fill_shard(Shard& s, const NeighbourFillNetOptions& o, const std::string& name,
+                               const ShardSubjectLookup& lookup) {
   if (o.subject == SubjectSource::Markers)
     throw Error("neighbour fill: subject from markers needs a template; use gt or rest for shards");
   ShardSubjectOptions so;
   so.source = o.subject;
   so.calibration.frames = o.calibration_frames;
-  const SubjectModel subject = shard_subject(s, layout_of_markers(s.marker_names, name), so, name);
+  const auto calibrate = [&] { return shard_subject(s, layout_of_markers(s.marker_names, name), so, name); };
+  const SubjectModel subject = lookup ? lookup(s, calibrate) : calibrate();
   const Take take = take_from_shard(s, name);
   std::vector<Vec3> pos(take.positions.size());
   for (size_t i = 0; i < pos.size(); ++i) pos[i] = take.positions[i].cast<double>();
@@ -74,15 +76,17 @@ void set_neighbour_fill_transform(TrainOptions& t, const NeighbourFillNetOptions
   t.shard_transform_info["what"] = "neighbour_fill (rigid-body + temporal) of M1 before the network";
 }
 
-ShardSolver neighbour_fill_net_shard_solver(train::ArchNets& nets, const NeighbourFillNetOptions& o, ShardLog* log) {
-  return [&nets, o, log](const Shard& s, const std::vector<int>& frames_in, std::vector<SolverModel::Output>& out) {
+ShardSolver neighbour_fill_net_shard_solver(train::ArchNets& nets, const NeighbourFillNetOptions& o, ShardLog* log,
+                                            ShardSubjectLookup lookup) {
+  return [&nets, o, log, lookup = std::move(lookup)](const Shard& s, const std::vector<int>& frames_in,
+                                                    std::vector<SolverModel::Output>& out) {
     std::vector<int> frames = frames_in;
     if (frames.empty())
       for (int f = 0; f < s.frames; ++f) frames.push_back(f);
     const auto t0 = std::chrono::steady_clock::now();
     Shard filled = s;
     const std::string name = s.meta.is_object() ? s.meta.value("file", std::string("shard")) : std::string("shard");
-    const NeighbourFillResult fr = fill_shard(filled, o, name);
+    const NeighbourFillResult fr = fill_shard(filled, o, name, lookup);
     const int K = s.markers, n = static_cast<int>(frames.size());
     std::vector<Vec3f> m(static_cast<size_t>(n) * K);
     std::vector<std::uint8_t> v(static_cast<size_t>(n) * K);

@@ -159,11 +159,12 @@ struct Prepared {
   double calib_seconds = 0;
 };
 Prepared prepare(const Shard& s, const std::vector<int>& frames, const std::string& layout,
-                 const ShardSubjectOptions& so) {
+                 const ShardSubjectOptions& so, const ShardSubjectLookup& lookup = {}) {
   const std::string name = s.meta.is_object() ? s.meta.value("file", std::string("shard")) : std::string("shard");
   Prepared p;
   const auto t0 = std::chrono::steady_clock::now();
-  p.subject = shard_subject(s, layout, so, name);
+  const auto calibrate = [&] { return shard_subject(s, layout, so, name); };
+  p.subject = lookup ? lookup(s, calibrate) : calibrate();
   p.calib_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   p.take = take_from_shard(s, name);
   truncate_take(p.take, needed_frames(s, frames, name));
@@ -189,9 +190,10 @@ ShardSolver ik_shard_solver(const std::string& layout, const ShardSubjectOptions
 }
 
 ShardSolver hybrid_shard_solver(const SolverModel& model, const ShardSubjectOptions& so, const HybridOptions& ho,
-                                ShardLog* log) {
-  return [&model, so, ho, log](const Shard& s, const std::vector<int>& frames, std::vector<SolverModel::Output>& out) {
-    const Prepared p = prepare(s, frames, model.config().layout, so);
+                                ShardLog* log, ShardSubjectLookup lookup) {
+  return [&model, so, ho, log, lookup = std::move(lookup)](const Shard& s, const std::vector<int>& frames,
+                                                          std::vector<SolverModel::Output>& out) {
+    const Prepared p = prepare(s, frames, model.config().layout, so, lookup);
     const HybridResult h = solve_hybrid(p.subject, model, p.take.frames, p.take.positions, p.take.visible, ho);
     outputs_for_frames(s, h.ik.joint_positions, h.ik.world_rotations, h.ik.markers_filled, frames, out);
     if (log) {

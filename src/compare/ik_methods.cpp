@@ -1,6 +1,6 @@
 // IK methods of `openmocap compare` (src/baselines): the subject is
-// calibrated per window (from the ground truth: once per shard, it does not
-// depend on the condition; from the markers: per shard and condition, from
+// calibrated per window (from the ground truth: once per window, it does not
+// depend on the condition; from the markers: per window and condition, from
 // the input the method is given), then every frame is solved in order.
 #include <fmt/format.h>
 
@@ -67,7 +67,7 @@ class IkMethod final : public CompareMethod {
     const bool gt = source_ == CalibrationOptions::Source::GroundTruth;
     if (gt) {
       if (!in.shard) throw Error::in_file(in.shard_file, "compare: ik-gt needs the shard's ground truth");
-      const auto hit = gt_cache_.find(in.shard_file);
+      const auto hit = gt_cache_.find(window_key(in));
       if (hit != gt_cache_.end()) {
         subject_ = hit->second;
         return;
@@ -77,7 +77,7 @@ class IkMethod final : public CompareMethod {
     if (!gt) src.shard = nullptr;  // the markers alone
     subject_ = calibrate_subject(template_, window_take(src), calib_);
     ++calibrations_;
-    if (gt) gt_cache_[in.shard_file] = subject_;
+    if (gt) gt_cache_[window_key(in)] = subject_;
   }
 
   void solve(const MethodInput& in, std::vector<SolverModel::Output>& out) override {
@@ -117,7 +117,7 @@ class IkMethod final : public CompareMethod {
   SubjectModel template_, subject_;
   CalibrationOptions calib_;
   IkOptions ik_;
-  std::map<std::string, SubjectModel> gt_cache_;
+  std::map<WindowKey, SubjectModel> gt_cache_;
   int calibrations_ = 0;
   std::int64_t flagged_ = 0;
 };

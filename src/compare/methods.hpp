@@ -4,11 +4,18 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <tuple>
 
 #include "openmocap/baselines/calibration.hpp"
 #include "openmocap/compare/method_registry.hpp"
 
 namespace omc::compare_detail {
+
+/// One window of one shard: the key of calibrations that do not depend on
+/// the test condition (from the ground truth or the rest pose), so that the
+/// conditions of a window after the first reuse them.
+using WindowKey = std::tuple<std::string, int, int>;
+inline WindowKey window_key(const MethodInput& in) { return {in.shard_file, in.first_frame, in.frames}; }
 
 /// The model folder of an entry: its ARG, else settings.default_model (else
 /// models/default) when `default_allowed`; throws omc::Error naming the

@@ -4,10 +4,14 @@
 // shard cut to the window, with the condition's input in M1 / visible
 // ((0,0,0) where hidden, the shard convention) and the ground truth kept for
 // the subject calibration; nothing after the window can leak into a
-// temporal fill.
+// temporal fill. Their subjects come from the window's ground truth (or
+// rest pose), which the condition does not change: calibrated once per
+// window, reused by the window's other conditions.
 #include <fmt/format.h>
 
 #include <chrono>
+#include <functional>
+#include <map>
 
 #include "methods.hpp"
 #include "openmocap/baselines/neighbour_fill_net.hpp"
@@ -50,21 +54,40 @@ class ShardSolverMethod final : public CompareMethod {
   ShardLog log;
   std::shared_ptr<void> keep;  ///< what `solver` refers to (a model)
 
+  /// For the solver's factory: the subject of the window being solved, from
+  /// subjects_ or calibrated (and timed as setup) on the first condition.
+  ShardSubjectLookup subject_lookup() {
+    return [this](const Shard&, const std::function<SubjectModel()>& calibrate) {
+      const auto hit = subjects_.find(key_);
+      if (hit != subjects_.end()) {
+        ++reuses_;
+        return hit->second;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      SubjectModel subject = calibrate();
+      setup_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      ++calibrations_;
+      subjects_.emplace(key_, subject);
+      return subject;
+    };
+  }
+
   const SolverConfig& config() const override { return config_; }
   void solve(const MethodInput& in, std::vector<SolverModel::Output>& out) override {
     const Shard s = condition_shard(in);
     std::vector<int> frames(static_cast<size_t>(in.frames));
     for (int f = 0; f < in.frames; ++f) frames[f] = f;
-    const size_t before = log.shards.size();
-    solver(s, frames, out);
+    key_ = window_key(in);
     setup_ = 0;
-    for (size_t i = before; i < log.shards.size(); ++i) setup_ += log.shards[i].value("calibration_seconds", 0.0);
+    solver(s, frames, out);
     calls_++;
   }
   double last_solve_setup_seconds() const override { return setup_; }
   Json info() const override {
     Json j = info_;
     j["calls"] = calls_;
+    j["calibrations"] = calibrations_;
+    j["calibration_reuses"] = reuses_;
     if (!log.shards.empty()) j["last_call"] = log.shards.back();
     return j;
   }
@@ -72,8 +95,10 @@ class ShardSolverMethod final : public CompareMethod {
  private:
   SolverConfig config_;
   Json info_;
+  WindowKey key_;
+  std::map<WindowKey, SubjectModel> subjects_;
   double setup_ = 0;
-  int calls_ = 0;
+  int calls_ = 0, calibrations_ = 0, reuses_ = 0;
 };
 
 }  // namespace
@@ -89,7 +114,7 @@ std::unique_ptr<CompareMethod> make_hybrid(const MethodSpec& spec, const MethodS
   auto m = std::make_unique<ShardSolverMethod>(
       model->config(), Json{{"model", dir.string()}, {"subject", "gt"}, {"calib_frames", settings.calib_frames},
                             {"fill_weight", ho.fill_weight}, {"ik_max_iterations", ho.ik.max_iterations}});
-  m->solver = hybrid_shard_solver(*model, so, ho, &m->log);
+  m->solver = hybrid_shard_solver(*model, so, ho, &m->log, m->subject_lookup());
   m->keep = model;
   return m;
 }
@@ -101,7 +126,7 @@ std::unique_ptr<CompareMethod> make_neighbour_fill(const MethodSpec& spec, const
   model->nets.train(false);
   auto m = std::make_unique<ShardSolverMethod>(
       model->nets.config, Json{{"arch", "neighbour-fill"}, {"model", dir.string()}, {"fill", model->options.to_json()}});
-  m->solver = neighbour_fill_net_shard_solver(model->nets, model->options, &m->log);
+  m->solver = neighbour_fill_net_shard_solver(model->nets, model->options, &m->log, m->subject_lookup());
   m->keep = model;
   return m;
 }

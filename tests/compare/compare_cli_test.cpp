@@ -129,6 +129,10 @@ TEST(CompareCli, EveryMethodEndToEndAgreesWithEval) {
   EXPECT_LT(j["methods"][3]["conditions"]["ray+random"]["jpe_cm"].get<double>(), 10.0);
   EXPECT_LT(j["methods"][6]["conditions"]["ray+random"]["jpe_cm"].get<double>(), 10.0);
   EXPECT_GE(j["methods"][6]["info"]["calls"].get<int>(), 3);
+  // One shard, three conditions: the ground-truth subjects are calibrated
+  // once (ik-gt, neighbour-fill, hybrid), the marker one per condition.
+  for (int m : {3, 5, 6}) EXPECT_EQ(j["methods"][m]["info"]["calibrations"], 1) << j["methods"][m]["label"];
+  EXPECT_EQ(j["methods"][4]["info"]["calibrations"], 3);
 
   // The ray condition hides exactly the ray-traced samples.
   const fs::path shard = tiny_data() / j["selection"]["shards"][0]["file"].get<std::string>();

@@ -52,8 +52,10 @@ std::string layout_of_markers(const std::vector<std::string>& names, const std::
 
 /// The shard's markers, completed: M1 / visible become the fill's positions
 /// and filled flags (dataset shard convention: (0,0,0) where still unfilled).
-/// Returns the fill (rules, counts). `name` names the shard in errors.
-NeighbourFillResult fill_shard(Shard& shard, const NeighbourFillNetOptions& options, const std::string& name);
+/// Returns the fill (rules, counts). `name` names the shard in errors. The
+/// subject through `lookup` when one is given (shard_methods.hpp).
+NeighbourFillResult fill_shard(Shard& shard, const NeighbourFillNetOptions& options, const std::string& name,
+                               const ShardSubjectLookup& lookup = {});
 
 /// Sets o.shard_transform (fill_shard) and o.shard_transform_info for
 /// `openmocap train --arch neighbour-fill`.
@@ -61,9 +63,10 @@ void set_neighbour_fill_transform(TrainOptions& o, const NeighbourFillNetOptions
 
 /// Fill the shard (all frames up to the last requested one), then run the
 /// network on the requested frames. `nets` must outlive the solver. Output
-/// `valid` follows the shard's own visibility (shard_methods.hpp).
+/// `valid` follows the shard's own visibility (shard_methods.hpp); the
+/// subject through `lookup` when one is given.
 ShardSolver neighbour_fill_net_shard_solver(train::ArchNets& nets, const NeighbourFillNetOptions& options,
-                                            ShardLog* log = nullptr);
+                                            ShardLog* log = nullptr, ShardSubjectLookup lookup = {});
 
 /// A neighbour-fill model folder: its networks and its card's fill options
 /// (for neighbour_fill_net_shard_solver). Throws omc::Error naming the card

@@ -52,6 +52,16 @@ struct ShardSubjectOptions {
   const SubjectModel* marker_template = nullptr;  ///< Markers only (not owned)
 };
 
+/// Where a shard solver gets its subject. Empty: `calibrate` (shard_subject)
+/// on every call. A caller that solves one shard window several times with
+/// other marker input (`openmocap compare`'s test conditions) passes one that
+/// returns the subject it calibrated before for that window and calls
+/// `calibrate` only on a miss: Rest and GroundTruth subjects come from the
+/// shard's rest pose and ground truth, not from M1 / visible. (A Markers
+/// subject does depend on them.)
+using ShardSubjectLookup =
+    std::function<SubjectModel(const Shard& shard, const std::function<SubjectModel()>& calibrate)>;
+
 /// A Take of the shard: positions M1 (NaN where not visible), visible, and
 /// J_t / J_R / M as ground truth. `name` is its source in errors.
 Take take_from_shard(const Shard& shard, const std::string& name = "shard");
@@ -77,8 +87,10 @@ struct ShardLog {
 /// IK alone (warm start from the previous frame).
 ShardSolver ik_shard_solver(const std::string& layout, const ShardSubjectOptions& subject, const IkOptions& ik = {},
                             ShardLog* log = nullptr);
-/// The hybrid with `model` (not owned; must outlive the solver).
+/// The hybrid with `model` (not owned; must outlive the solver); its subject
+/// through `lookup` when one is given.
 ShardSolver hybrid_shard_solver(const SolverModel& model, const ShardSubjectOptions& subject,
-                                const HybridOptions& hybrid = {}, ShardLog* log = nullptr);
+                                const HybridOptions& hybrid = {}, ShardLog* log = nullptr,
+                                ShardSubjectLookup lookup = {});
 
 }  // namespace omc
