@@ -328,15 +328,12 @@ class RealTakeNeighbourFill final : public CompareMethod {
   }
   const SolverConfig& config() const override { return model_.nets.config; }
   void prepare(const MethodInput& in) override {
-    Take t;
-    t.source = in.shard_file;
-    t.fps = in.fps;
-    t.frames = in.frames;
-    t.markers = in.markers;
     const size_t n = static_cast<size_t>(in.frames) * in.markers;
-    t.positions.assign(in.positions, in.positions + n);
-    t.visible.assign(in.visible, in.visible + n);
-    subject_ = calibrate_subject(template_, t, calib_);
+    subject_ = calibrate_subject(template_,
+                                 Take{.source = in.shard_file, .fps = in.fps, .frames = in.frames, .markers = in.markers,
+                                      .positions = {in.positions, in.positions + n},
+                                      .visible = {in.visible, in.visible + n}},
+                                 calib_);
   }
   void solve(const MethodInput& in, std::vector<SolverModel::Output>& out) override {
     const size_t n = static_cast<size_t>(in.frames) * in.markers;
