@@ -8,6 +8,7 @@
 
 #include "methods.hpp"
 #include "openmocap/baselines/ik_solver.hpp"
+#include "openmocap/baselines/shard_methods.hpp"
 #include "openmocap/baselines/subject.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/solver/take_solve.hpp"
@@ -15,36 +16,15 @@
 namespace omc::compare_detail {
 namespace {
 
-/// The window as a Take (ground truth from the shard when it is given).
-Take window_take(const MethodInput& in) {
-  Take t;
-  t.source = in.shard_file;
-  t.format = "npz";
-  t.fps = in.fps;
-  t.frames = in.frames;
-  t.markers = in.markers;
-  const size_t n = static_cast<size_t>(in.frames) * in.markers;
-  t.positions.assign(in.positions, in.positions + n);
-  t.visible.assign(in.visible, in.visible + n);
-  if (in.shard) {
-    const Shard& s = *in.shard;
-    const int J = s.joints, K = s.markers;
-    t.gt_joints.resize(static_cast<size_t>(in.frames) * J);
-    t.gt_rotations.resize(t.gt_joints.size());
-    t.gt_markers.resize(n);
-    for (int f = 0; f < in.frames; ++f) {
-      const size_t g = static_cast<size_t>(in.first_frame + f);
-      for (int j = 0; j < J; ++j) {
-        const size_t q = g * J + j, d = static_cast<size_t>(f) * J + j;
-        t.gt_joints[d] = Vec3(s.J_t[3 * q], s.J_t[3 * q + 1], s.J_t[3 * q + 2]);
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) t.gt_rotations[d](r, c) = s.J_R[9 * q + 3 * r + c];
-      }
-      for (int k = 0; k < K; ++k) {
-        const size_t q = g * K + k;
-        t.gt_markers[static_cast<size_t>(f) * K + k] = Vec3(s.M[3 * q], s.M[3 * q + 1], s.M[3 * q + 2]);
-      }
-    }
+/// The window as a Take: the condition's markers, and the shard's ground
+/// truth only when `with_truth` (ik-gt's calibration; ik-markers sees the
+/// markers alone).
+Take window_take(const MethodInput& in, bool with_truth) {
+  Take t = take_from_shard(condition_shard(in), in.shard_file);
+  if (!with_truth) {
+    t.gt_joints.clear();
+    t.gt_rotations.clear();
+    t.gt_markers.clear();
   }
   return t;
 }
@@ -73,9 +53,7 @@ class IkMethod final : public CompareMethod {
         return;
       }
     }
-    MethodInput src = in;
-    if (!gt) src.shard = nullptr;  // the markers alone
-    subject_ = calibrate_subject(template_, window_take(src), calib_);
+    subject_ = calibrate_subject(template_, window_take(in, gt), calib_);
     ++calibrations_;
     if (gt) gt_cache_[window_key(in)] = subject_;
   }

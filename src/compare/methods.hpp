@@ -17,6 +17,12 @@ namespace omc::compare_detail {
 using WindowKey = std::tuple<std::string, int, int>;
 inline WindowKey window_key(const MethodInput& in) { return {in.shard_file, in.first_frame, in.frames}; }
 
+/// The window [0, frames) of in.shard with `in`'s markers as its input
+/// (M1 / visible; (0,0,0) where hidden, the shard convention) and its ground
+/// truth kept; throws omc::Error without a shard or for a window that does
+/// not start at frame 0.
+Shard condition_shard(const MethodInput& in);
+
 /// The model folder of an entry: its ARG, else settings.default_model (else
 /// models/default) when `default_allowed`; throws omc::Error naming the
 /// folder when it has no model.json.

@@ -27,26 +27,6 @@ void keep_frames(std::vector<T>& v, int F, int W) {
   if (F > 0) v.resize(v.size() / static_cast<size_t>(F) * static_cast<size_t>(W));
 }
 
-/// The window [0, W) of `s` with `in`'s markers as its input.
-Shard condition_shard(const MethodInput& in) {
-  if (!in.shard) throw Error("compare: a sequence method needs the window's shard");
-  if (in.first_frame != 0) throw Error("compare: windows start at frame 0");
-  Shard s = *in.shard;
-  const int F = s.frames, W = in.frames;
-  for (auto* v : {&s.M1, &s.M, &s.J_t, &s.J_R, &s.J_local, &s.root_t}) keep_frames(*v, F, W);
-  for (auto* v : {&s.visible, &s.ray_occluded, &s.shifted, &s.cameras}) keep_frames(*v, F, W);
-  s.frames = W;
-  const size_t n = static_cast<size_t>(W) * in.markers;
-  for (size_t i = 0; i < n; ++i) {
-    const bool ok = in.visible[i] && in.positions[i].allFinite();
-    s.visible[i] = ok ? 1 : 0;
-    for (int a = 0; a < 3; ++a) s.M1[3 * i + a] = ok ? in.positions[i][a] : 0.f;
-  }
-  if (s.meta.is_object()) s.meta["file"] = in.shard_file;
-  s.check(in.shard_file);
-  return s;
-}
-
 class ShardSolverMethod final : public CompareMethod {
  public:
   ShardSolverMethod(SolverConfig config, Json info) : config_(std::move(config)), info_(std::move(info)) {}
@@ -102,6 +82,25 @@ class ShardSolverMethod final : public CompareMethod {
 };
 
 }  // namespace
+
+Shard condition_shard(const MethodInput& in) {
+  if (!in.shard) throw Error("compare: a sequence method needs the window's shard");
+  if (in.first_frame != 0) throw Error("compare: windows start at frame 0");
+  Shard s = *in.shard;
+  const int F = s.frames, W = in.frames;
+  for (auto* v : {&s.M1, &s.M, &s.J_t, &s.J_R, &s.J_local, &s.root_t}) keep_frames(*v, F, W);
+  for (auto* v : {&s.visible, &s.ray_occluded, &s.shifted, &s.cameras}) keep_frames(*v, F, W);
+  s.frames = W;
+  const size_t n = static_cast<size_t>(W) * in.markers;
+  for (size_t i = 0; i < n; ++i) {
+    const bool ok = in.visible[i] && in.positions[i].allFinite();
+    s.visible[i] = ok ? 1 : 0;
+    for (int a = 0; a < 3; ++a) s.M1[3 * i + a] = ok ? in.positions[i][a] : 0.f;
+  }
+  if (s.meta.is_object()) s.meta["file"] = in.shard_file;
+  s.check(in.shard_file);
+  return s;
+}
 
 std::unique_ptr<CompareMethod> make_hybrid(const MethodSpec& spec, const MethodSettings& settings) {
   const auto dir = model_folder(spec, settings, true);
