@@ -7,6 +7,7 @@
 
 #include "openmocap/capture/corruption.hpp"
 #include "openmocap/core/error.hpp"
+#include "openmocap/dataset/manifest.hpp"
 
 namespace omc {
 
@@ -65,12 +66,7 @@ Json condition_rates(const Json& manifest, const ConditionOptions& o) {
 }
 
 std::uint64_t condition_seed(std::uint64_t seed, const std::string& shard_file, ConditionKind kind) {
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64
-  for (unsigned char c : shard_file) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return splitmix64(seed ^ splitmix64(h + static_cast<std::uint64_t>(kind) + 1));
+  return splitmix64(seed ^ splitmix64(fnv1a64(shard_file) + static_cast<std::uint64_t>(kind) + 1));
 }
 
 double ConditionInput::occluded_fraction() const {

@@ -13,13 +13,17 @@
 
 namespace omc {
 
-std::uint64_t stable_hash(const std::string& text, std::uint64_t seed) {
+std::uint64_t fnv1a64(const std::string& text) {
   std::uint64_t h = 1469598103934665603ull;
   for (unsigned char c : text) {
     h ^= c;
     h *= 1099511628211ull;
   }
-  return splitmix64(h ^ splitmix64(seed));
+  return h;
+}
+
+std::uint64_t stable_hash(const std::string& text, std::uint64_t seed) {
+  return splitmix64(fnv1a64(text) ^ splitmix64(seed));
 }
 
 std::vector<std::string> split_takes(const std::vector<std::string>& takes, const SplitOptions& o) {

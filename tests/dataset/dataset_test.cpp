@@ -119,6 +119,16 @@ TEST(Shard, MissingOrMalformedKeysNameTheKey) {
   EXPECT_THROW(shard_to_npz(s), Error);
 }
 
+TEST(Manifest, NameHashKeepsTheSeedsOfExistingDatasets) {
+  // Not the published FNV-1a vectors (0xcbf29ce484222325 for ""): the
+  // offset basis lacks a digit (see fnv1a64). Pinned, because the shard
+  // seeds of every dataset and compare's condition seeds rest on it.
+  EXPECT_EQ(fnv1a64(""), 1469598103934665603ull);
+  EXPECT_EQ(fnv1a64("a"), 4953267810257967366ull);
+  EXPECT_EQ(fnv1a64("foobar"), 9870438755804841970ull);
+  EXPECT_NE(stable_hash("a", 1), stable_hash("a", 2));
+}
+
 TEST(Manifest, TakeSplitsAreDeterministicDisjointAndSized) {
   std::vector<std::string> takes;
   for (int i = 0; i < 40; ++i) takes.push_back("t" + std::to_string(i));

@@ -53,7 +53,7 @@ struct ConditionOptions {
 /// defaults. JSON {occlusion_sigma, shift_sigma, shift_beta_m, clip_sigmas}.
 Json condition_rates(const Json& manifest, const ConditionOptions& options);
 
-/// splitmix64 of seed, an FNV-1a hash of the shard's file name and the
+/// splitmix64 of seed, fnv1a64 (dataset/manifest.hpp) of the shard's file name and the
 /// condition: one independent stream per shard and condition.
 std::uint64_t condition_seed(std::uint64_t seed, const std::string& shard_file, ConditionKind kind);
 

@@ -36,6 +36,11 @@ struct SplitOptions {
   std::uint64_t split_seed = 0;
 };
 
+/// FNV-1a 64 of the bytes of `text`, unmixed (stable_hash mixes it), with
+/// offset basis 1469598103934665603: the published 14695981039346656037
+/// without its last digit, as first written. Kept, since the seeds of every
+/// dataset made so far (and of compare's test conditions) come from it.
+std::uint64_t fnv1a64(const std::string& text);
 /// Stable 64-bit hash of a string (FNV-1a, then splitmix64).
 std::uint64_t stable_hash(const std::string& text, std::uint64_t seed = 0);
 
