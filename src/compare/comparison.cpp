@@ -167,10 +167,7 @@ Json run_comparison(const CompareOptions& o) {
                                {"body", e.body},
                                {"frames", s.frames},
                                {"window", Json::array({0, W})}});
-    jg.resize(J);
-    rg.resize(J);
     rp.resize(J);
-    mg.resize(K);
     for (size_t c = 0; c < conds.size(); ++c) {
       const ConditionInput ci = make_condition_input(s, e.file, conds[c], rates[it.folder], o.condition);
       std::vector<std::uint8_t> include(W);
@@ -217,19 +214,9 @@ Json run_comparison(const CompareOptions& o) {
             ++sc.invalid;
             continue;
           }
-          const size_t g = static_cast<size_t>(f);
-          for (int j = 0; j < J; ++j) {
-            const size_t q = g * J + j;
-            jg[j] = Vec3(s.J_t[3 * q], s.J_t[3 * q + 1], s.J_t[3 * q + 2]);
-            for (int a = 0; a < 3; ++a)
-              for (int b = 0; b < 3; ++b) rg[j](a, b) = s.J_R[9 * q + 3 * a + b];
-            rp[j] = p.joint_rotations[j].toRotationMatrix();
-          }
-          for (int k = 0; k < K; ++k) {
-            const size_t q = g * K + k;
-            mg[k] = Vec3(s.M[3 * q], s.M[3 * q + 1], s.M[3 * q + 2]);
-          }
-          const std::uint8_t* v = &ci.visible[g * K];
+          shard_frame_truth(s, f, jg, rg, mg);
+          for (int j = 0; j < J; ++j) rp[j] = p.joint_rotations[j].toRotationMatrix();
+          const std::uint8_t* v = &ci.visible[static_cast<size_t>(f) * K];
           one.add_frame(p.joints.data(), jg.data(), rp.data(), rg.data(), p.markers.data(), mg.data(), v, K);
           sc.buckets[frame_bucket(ci.frame_occluded_fraction(f))].add_frame(
               p.joints.data(), jg.data(), rp.data(), rg.data(), p.markers.data(), mg.data(), v, K);

@@ -58,6 +58,24 @@ void check_shard_matches_model(const Shard& shard, const SolverConfig& c, const 
                                            shard.joint_names.size(), c.joint_names.size()));
 }
 
+void shard_frame_truth(const Shard& s, int f, std::vector<Vec3>& joints, std::vector<Mat3>& rotations,
+                       std::vector<Vec3>& markers) {
+  const int J = s.joints, K = s.markers;
+  joints.resize(J);
+  rotations.resize(J);
+  markers.resize(K);
+  for (int j = 0; j < J; ++j) {
+    const size_t q = static_cast<size_t>(f) * J + j;
+    joints[j] = Vec3(s.J_t[q * 3], s.J_t[q * 3 + 1], s.J_t[q * 3 + 2]);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotations[j](r, c) = s.J_R[q * 9 + r * 3 + c];
+  }
+  for (int k = 0; k < K; ++k) {
+    const size_t q = static_cast<size_t>(f) * K + k;
+    markers[k] = Vec3(s.M[q * 3], s.M[q * 3 + 1], s.M[q * 3 + 2]);
+  }
+}
+
 namespace {
 
 /// Per-joint sums: position error (cm) and rotation error (deg).
@@ -88,17 +106,8 @@ std::int64_t accumulate(const Shard& s, const std::vector<int>& frames, const So
       if (skipped) ++*skipped;
       continue;
     }
-    for (int j = 0; j < J; ++j) {
-      const size_t q = static_cast<size_t>(f) * J + j;
-      jg[j] = Vec3(s.J_t[q * 3], s.J_t[q * 3 + 1], s.J_t[q * 3 + 2]);
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) rg[j](r, c) = s.J_R[q * 9 + r * 3 + c];
-      rp[j] = o.joint_rotations[j].toRotationMatrix();
-    }
-    for (int k = 0; k < K; ++k) {
-      const size_t q = static_cast<size_t>(f) * K + k;
-      mg[k] = Vec3(s.M[q * 3], s.M[q * 3 + 1], s.M[q * 3 + 2]);
-    }
+    shard_frame_truth(s, f, jg, rg, mg);
+    for (int j = 0; j < J; ++j) rp[j] = o.joint_rotations[j].toRotationMatrix();
     const std::uint8_t* v = &s.visible[static_cast<size_t>(f) * K];
     if (pj) {
       pj->pos.resize(J, 0.0);

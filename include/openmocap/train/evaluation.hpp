@@ -34,6 +34,12 @@ const std::vector<std::string>& frame_bucket_names();
 /// throws omc::Error naming the first difference.
 void check_shard_matches_model(const Shard& shard, const SolverConfig& config, const std::string& name);
 
+/// The ground truth of one frame of `shard`, as the metrics take it: world
+/// joints (J_t), world rotations (J_R) and markers (M); the vectors are
+/// resized to the shard's joints and markers.
+void shard_frame_truth(const Shard& shard, int frame, std::vector<Vec3>& joints, std::vector<Mat3>& rotations,
+                       std::vector<Vec3>& markers);
+
 /// Solves frames `frames` (all when empty) of `shard` in batches and adds
 /// them to `all`; per-frame-bucket accumulators get each frame too when
 /// given (size 5). Frames with no usable marker are skipped and counted in
