@@ -19,11 +19,27 @@
 namespace omc::cli {
 
 namespace {
-/// This process's command line (Linux /proc/self/cmdline), for the model card.
-std::string command_line() {
+/// This process's arguments (Linux /proc/self/cmdline; empty where there is none).
+std::vector<std::string> process_args() {
   std::ifstream in("/proc/self/cmdline", std::ios::binary);
-  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), out;
-  for (char c : all) out += c == '\0' ? ' ' : c;
+  std::vector<std::string> args;
+  std::string cur;
+  for (char c : std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>())) {
+    if (c == '\0') {
+      args.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  return args;
+}
+
+/// This process's command line, for the model card.
+std::string command_line() {
+  const std::vector<std::string> args = process_args();
+  std::string out;
+  for (size_t i = 0; i < args.size(); ++i) out += (i ? " " : "") + args[i];
   while (!out.empty() && out.back() == ' ') out.pop_back();
   return out.empty() ? std::string("openmocap train") : out;
 }
@@ -34,18 +50,7 @@ std::string command_line() {
 /// it is unset the process re-executes itself once with PASSIVE.
 void ensure_passive_openmp() {
   if (std::getenv("OMP_WAIT_POLICY")) return;
-  std::ifstream in("/proc/self/cmdline", std::ios::binary);
-  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::vector<std::string> args;
-  std::string cur;
-  for (char c : all) {
-    if (c == '\0') {
-      args.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
+  std::vector<std::string> args = process_args();
   if (args.empty()) return;
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
