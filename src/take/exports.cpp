@@ -490,31 +490,23 @@ void export_gltf(const fs::path& path, const Skeleton& sk, const Motion& m, cons
   model.defaultScene = 0;
   tinygltf::Animation anim;
   anim.name = "take";
-  {
+  // One linear sampler over `times` and its channel per animated property.
+  auto add_channel = [&](int output, int node, const char* property) {
     tinygltf::AnimationSampler s;
     s.input = times;
-    s.output = trans;
-    s.interpolation = "LINEAR";
-    anim.samplers.push_back(s);
-    tinygltf::AnimationChannel ch;
-    ch.sampler = 0;
-    ch.target_node = 0;
-    ch.target_path = "translation";
-    anim.channels.push_back(ch);
-  }
-  for (int j = 0; j < J; ++j) {
-    const int r = accessor(view(rot0 + static_cast<size_t>(j) * F * 16, static_cast<size_t>(F) * 16), TINYGLTF_TYPE_VEC4, F);
-    tinygltf::AnimationSampler s;
-    s.input = times;
-    s.output = r;
+    s.output = output;
     s.interpolation = "LINEAR";
     anim.samplers.push_back(s);
     tinygltf::AnimationChannel ch;
     ch.sampler = static_cast<int>(anim.samplers.size() - 1);
-    ch.target_node = j;
-    ch.target_path = "rotation";
+    ch.target_node = node;
+    ch.target_path = property;
     anim.channels.push_back(ch);
-  }
+  };
+  add_channel(trans, 0, "translation");
+  for (int j = 0; j < J; ++j)
+    add_channel(accessor(view(rot0 + static_cast<size_t>(j) * F * 16, static_cast<size_t>(F) * 16), TINYGLTF_TYPE_VEC4, F),
+                j, "rotation");
   model.animations.push_back(anim);
   if (o.body) add_body_mesh(model, sk, *o.body, C, path);
   tinygltf::TinyGLTF gltf;
