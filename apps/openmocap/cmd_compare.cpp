@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "torch_missing.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/core/json.hpp"
@@ -218,10 +219,7 @@ Runner register_compare(CLI::App& app) {
     return 0;
   };
 #else
-  return [] {
-    throw Error("compare: this build has no libtorch, so no compare module (install libtorch-dev and re-run cmake)");
-    return 1;
-  };
+  return torch_missing_runner("compare", "compare");
 #endif
 }
 
