@@ -6,6 +6,7 @@
 
 #include "../train/train_fixtures.hpp"
 #include "openmocap/compare/method_registry.hpp"
+#include "openmocap/core/error.hpp"
 #include "openmocap/compare/test_conditions.hpp"
 #include "openmocap/dataset/shard.hpp"
 
@@ -92,6 +93,36 @@ TEST(CalibrationReuse, IkGroundTruthReusesIkMarkersDoesNot) {
     // Markers calibration depends on the condition's input: it runs again.
     EXPECT_EQ(m->info()["calibrations"], std::string(kind) == "ik-gt" ? 1 : 2) << kind;
   }
+}
+
+// A real take has no shard (compare --real-take): ik-markers calibrates from
+// the markers it is given and solves.
+TEST(CalibrationReuse, IkMarkersSolvesWithoutAShard) {
+  const Window w = test_window();
+  MethodSettings s = settings();
+  s.calib_solve_frames = 4;
+  s.ik_iterations = 5;
+  auto m = make_method(parse_method_spec("ik-markers"), s);
+  const ConditionInput ci = make_condition_input(w.shard, w.file, ConditionKind::RayRandom, w.rates, {});
+  MethodInput in;
+  in.shard_file = "take.c3d";
+  in.condition = "take";
+  in.frames = w.shard.frames;
+  in.markers = w.shard.markers;
+  in.positions = ci.positions.data();
+  in.visible = ci.visible.data();
+  in.fps = w.shard.fps;
+  std::vector<SolverModel::Output> out;
+  m->prepare(in);
+  m->solve(in, out);
+  ASSERT_EQ(static_cast<int>(out.size()), w.shard.frames);
+  int valid = 0;
+  for (const auto& o : out) valid += o.valid ? 1 : 0;
+  EXPECT_GT(valid, w.shard.frames / 2);
+  EXPECT_EQ(m->info()["calibrations"], 1);
+  // ik-gt needs the ground truth a take does not have: a clear error.
+  auto gt = make_method(parse_method_spec("ik-gt"), s);
+  EXPECT_THROW(gt->prepare(in), Error);
 }
 
 }  // namespace
