@@ -20,17 +20,7 @@ namespace {
 /// truth only when `with_truth` (ik-gt's calibration; ik-markers sees the
 /// markers alone).
 Take window_take(const MethodInput& in, bool with_truth) {
-  if (!in.shard) {  // a real take (compare --real-take): the markers alone
-    Take t;
-    t.source = in.shard_file;
-    t.fps = in.fps;
-    t.frames = in.frames;
-    t.markers = in.markers;
-    const size_t n = static_cast<size_t>(in.frames) * in.markers;
-    t.positions.assign(in.positions, in.positions + n);
-    t.visible.assign(in.visible, in.visible + n);
-    return t;
-  }
+  if (!in.shard) return take_from_input(in);  // a real take (compare --real-take): the markers alone
   Take t = take_from_shard(condition_shard(in), in.shard_file);
   if (!with_truth) {
     t.gt_joints.clear();

@@ -60,7 +60,8 @@ const std::vector<MethodKind>& method_kinds() {
                  "(ARG: template model folder; default models/default)",
                  [](const MethodSpec& s, const MethodSettings& m) {
                    return make_ik(CalibrationOptions::Source::GroundTruth, s, m);
-                 }},
+                 },
+                 /*needs_ground_truth=*/true},
       MethodKind{"ik-markers", "", true,
                  "Ceres IK, subject calibrated from the input markers of the window's first --calib-frames frames "
                  "(ARG: template model folder; default models/default)",
@@ -75,7 +76,7 @@ const std::vector<MethodKind>& method_kinds() {
                  "the solver's output as initial guess and occlusion fill of the Ceres IK, subject calibrated from "
                  "the ground truth of the window's first --calib-frames frames (ARG: openmocap model folder; "
                  "default models/default)",
-                 compare_detail::make_hybrid},
+                 compare_detail::make_hybrid, /*needs_ground_truth=*/true},
   };
   return kinds;
 }

@@ -8,6 +8,7 @@
 
 #include "openmocap/baselines/calibration.hpp"
 #include "openmocap/compare/method_registry.hpp"
+#include "openmocap/solver/take_solve.hpp"
 
 namespace omc::compare_detail {
 
@@ -16,6 +17,11 @@ namespace omc::compare_detail {
 /// conditions of a window after the first reuse them.
 using WindowKey = std::tuple<std::string, int, int>;
 inline WindowKey window_key(const MethodInput& in) { return {in.shard_file, in.first_frame, in.frames}; }
+
+/// The window's input markers as a Take, nothing else (no ground truth, even
+/// when `in` has a shard): what a marker calibration of a real take or of a
+/// test condition sees. source = in.shard_file.
+Take take_from_input(const MethodInput& in);
 
 /// The window [0, frames) of in.shard with `in`'s markers as its input
 /// (M1 / visible; (0,0,0) where hidden, the shard convention) and its ground
@@ -43,7 +49,10 @@ std::unique_ptr<CompareMethod> make_ik(CalibrationOptions::Source source, const 
 std::unique_ptr<CompareMethod> make_hybrid(const MethodSpec& spec, const MethodSettings& settings);
 
 /// Neighbour fill + its network (baselines/neighbour_fill_net.hpp), a
-/// model folder of arch "neighbour-fill" with its card's fill options.
+/// model folder of arch "neighbour-fill" with its card's fill options. With
+/// a shard the subject is the card's (once per window); without one (a real
+/// take) it is calibrated in prepare from the window's input markers
+/// (settings' calib_frames / calib_solve_frames, template: the card).
 std::unique_ptr<CompareMethod> make_neighbour_fill(const MethodSpec& spec, const MethodSettings& settings);
 
 }  // namespace omc::compare_detail

@@ -10,17 +10,11 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "methods.hpp"
-#include "openmocap/baselines/calibration.hpp"
-#include "openmocap/baselines/neighbour_fill.hpp"
-#include "openmocap/baselines/neighbour_fill_net.hpp"
-#include "openmocap/baselines/subject.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/io/asf_amc.hpp"
 #include "openmocap/markers/marker_layout.hpp"
 #include "openmocap/skeleton/joint_names.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
-#include "openmocap/train/baseline_nets.hpp"
 
 namespace omc {
 namespace {
@@ -314,54 +308,6 @@ Json RealTakeScore::Result::to_json(const RealTake& take) const {
 
 namespace {
 
-/// neighbour-fill on a real take: the card's fill and network, but the
-/// subject calibrated from the window's markers (the card's "gt" subject
-/// needs our body's ground truth, which a real take lacks).
-class RealTakeNeighbourFill final : public CompareMethod {
- public:
-  RealTakeNeighbourFill(const fs::path& dir, const MethodSettings& settings)
-      : dir_(dir), model_(load_neighbour_fill_model(dir)), template_(subject_from_model_card(dir)) {
-    model_.nets.train(false);
-    calib_.source = CalibrationOptions::Source::Markers;
-    calib_.frames = settings.calib_frames;
-    calib_.solve_frames = settings.calib_solve_frames;
-  }
-  const SolverConfig& config() const override { return model_.nets.config; }
-  void prepare(const MethodInput& in) override {
-    const size_t n = static_cast<size_t>(in.frames) * in.markers;
-    subject_ = calibrate_subject(template_,
-                                 Take{.source = in.shard_file, .fps = in.fps, .frames = in.frames, .markers = in.markers,
-                                      .positions = {in.positions, in.positions + n},
-                                      .visible = {in.visible, in.visible + n}},
-                                 calib_);
-  }
-  void solve(const MethodInput& in, std::vector<SolverModel::Output>& out) override {
-    const size_t n = static_cast<size_t>(in.frames) * in.markers;
-    std::vector<Vec3> pos(n);
-    for (size_t i = 0; i < n; ++i) pos[i] = in.positions[i].cast<double>();
-    const NeighbourFillResult fr =
-        neighbour_fill(subject_, in.frames, pos, std::span<const std::uint8_t>(in.visible, n), model_.options.fill);
-    std::vector<Vec3f> m(n);
-    for (size_t i = 0; i < n; ++i) m[i] = fr.filled[i] ? fr.positions[i].cast<float>() : Vec3f(NAN, NAN, NAN);
-    train::solve_frames(model_.nets, m.data(), fr.filled.data(), in.frames, out);
-    rules_ = fr.counts_json();
-  }
-  Json info() const override {
-    return Json{{"arch", "neighbour-fill"}, {"model", dir_.string()}, {"subject", "markers (real take)"},
-                {"calib_frames", calib_.frames}, {"fill", model_.options.to_json()}, {"fill_rules", rules_}};
-  }
-
- private:
-  fs::path dir_;
-  NeighbourFillModel model_;
-  SubjectModel template_, subject_;
-  CalibrationOptions calib_;
-  Json rules_ = Json::object();
-};
-
-/// Kinds whose compare method calibrates from our body's ground truth.
-bool needs_ground_truth(const std::string& kind) { return kind == "ik-gt" || kind == "hybrid"; }
-
 std::string config_key(const SolverConfig& c) {
   return c.layout + "|" + fmt::format("{}", fmt::join(c.marker_names, ",")) + "|" +
          fmt::format("{}", fmt::join(c.joint_names, ","));
@@ -382,7 +328,7 @@ Json run_real_take_comparison(const RealTakeCompareOptions& o) {
   Json methods = Json::array(), skipped = Json::array();
   std::vector<SolverModel::Output> out;
   for (const auto& s : specs) {
-    if (needs_ground_truth(s.kind)) {
+    if (find_method_kind(s.kind, s.text).needs_ground_truth) {
       skipped.push_back(Json{{"label", s.label},
                              {"reason", fmt::format("{} calibrates its subject from our body's ground truth, which a "
                                                     "real take does not have (use ik-markers)",
@@ -391,10 +337,8 @@ Json run_real_take_comparison(const RealTakeCompareOptions& o) {
       continue;
     }
     const auto t_load = Clock::now();
-    std::unique_ptr<CompareMethod> method =
-        s.kind == "neighbour-fill"
-            ? std::make_unique<RealTakeNeighbourFill>(compare_detail::model_folder(s, o.methods, false), o.methods)
-            : make_method(s, o.methods);
+    // Without a shard, neighbour-fill calibrates its subject from the markers.
+    std::unique_ptr<CompareMethod> method = make_method(s, o.methods);
     const double load_s = seconds_since(t_load);
     const SolverConfig& cfg = method->config();
     const std::string key = config_key(cfg);

@@ -6,16 +6,22 @@
 // the subject calibration; nothing after the window can leak into a
 // temporal fill. Their subjects come from the window's ground truth (or
 // rest pose), which the condition does not change: calibrated once per
-// window, reused by the window's other conditions.
+// window, reused by the window's other conditions. Neighbour fill also runs
+// without a shard (a real take, compare --real-take): its subject is then
+// calibrated from the window's markers.
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <map>
+#include <optional>
+#include <span>
 
 #include "methods.hpp"
 #include "openmocap/baselines/neighbour_fill_net.hpp"
 #include "openmocap/baselines/shard_methods.hpp"
+#include "openmocap/baselines/subject.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/train/baseline_nets.hpp"
 
@@ -81,7 +87,95 @@ class ShardSolverMethod final : public CompareMethod {
   int calls_ = 0, calibrations_ = 0, reuses_ = 0;
 };
 
+/// neighbour-fill: with a shard, the card's ShardSolver (subject by the
+/// card's fill options, once per window); without one (a real take), the
+/// subject calibrated in prepare from the window's markers (the card's
+/// ground-truth or rest subject needs the shard), then the same fill and
+/// network.
+class NeighbourFillMethod final : public CompareMethod {
+ public:
+  NeighbourFillMethod(std::filesystem::path dir, std::shared_ptr<NeighbourFillModel> model,
+                      const MethodSettings& settings)
+      : dir_(std::move(dir)), model_(std::move(model)),
+        shard_(model_->nets.config,
+               Json{{"arch", "neighbour-fill"}, {"model", dir_.string()}, {"fill", model_->options.to_json()}}) {
+    shard_.solver = neighbour_fill_net_shard_solver(model_->nets, model_->options, &shard_.log, shard_.subject_lookup());
+    calib_.source = CalibrationOptions::Source::Markers;
+    calib_.frames = settings.calib_frames;
+    calib_.solve_frames = settings.calib_solve_frames;
+  }
+
+  const SolverConfig& config() const override { return model_->nets.config; }
+
+  void prepare(const MethodInput& in) override {
+    if (in.shard) return shard_.prepare(in);
+    if (!template_) template_ = subject_from_model_card(dir_);
+    subject_ = calibrate_subject(*template_, take_from_input(in), calib_);
+    ++marker_calibrations_;
+    subject_window_ = window_key(in);
+  }
+
+  void solve(const MethodInput& in, std::vector<SolverModel::Output>& out) override {
+    if (in.shard) {
+      shard_solved_ = true;
+      return shard_.solve(in, out);
+    }
+    if (!subject_ || subject_window_ != window_key(in))
+      throw Error::in_file(in.shard_file, "compare: neighbour-fill without a shard: prepare the window first");
+    const size_t n = static_cast<size_t>(in.frames) * in.markers;
+    std::vector<Vec3> pos(n);
+    for (size_t i = 0; i < n; ++i) pos[i] = in.positions[i].cast<double>();
+    const NeighbourFillResult fr = neighbour_fill(*subject_, in.frames, pos,
+                                                  std::span<const std::uint8_t>(in.visible, n), model_->options.fill);
+    std::vector<Vec3f> m(n);
+    for (size_t i = 0; i < n; ++i) m[i] = fr.filled[i] ? fr.positions[i].cast<float>() : Vec3f(NAN, NAN, NAN);
+    train::solve_frames(model_->nets, m.data(), fr.filled.data(), in.frames, out);
+    // Scored on the frames with an observed marker, as with a shard.
+    for (int f = 0; f < in.frames; ++f) {
+      int seen = 0;
+      for (int k = 0; k < in.markers; ++k) seen += in.visible[static_cast<size_t>(f) * in.markers + k] ? 1 : 0;
+      out[f].num_visible = seen;
+      if (seen == 0) out[f].valid = false;
+    }
+    rules_ = fr.counts_json();
+  }
+
+  double last_solve_setup_seconds() const override { return shard_.last_solve_setup_seconds(); }
+
+  Json info() const override {
+    if (shard_solved_ || marker_calibrations_ == 0) return shard_.info();
+    return Json{{"arch", "neighbour-fill"},          {"model", dir_.string()},
+                {"subject", "markers (real take)"},  {"calib_frames", calib_.frames},
+                {"calibrations", marker_calibrations_}, {"fill", model_->options.to_json()},
+                {"fill_rules", rules_}};
+  }
+
+ private:
+  std::filesystem::path dir_;
+  std::shared_ptr<NeighbourFillModel> model_;
+  ShardSolverMethod shard_;
+  // Without a shard:
+  CalibrationOptions calib_;
+  std::optional<SubjectModel> template_, subject_;
+  WindowKey subject_window_;
+  int marker_calibrations_ = 0;
+  bool shard_solved_ = false;
+  Json rules_ = Json::object();
+};
+
 }  // namespace
+
+Take take_from_input(const MethodInput& in) {
+  Take t;
+  t.source = in.shard_file;
+  t.fps = in.fps;
+  t.frames = in.frames;
+  t.markers = in.markers;
+  const size_t n = static_cast<size_t>(in.frames) * in.markers;
+  t.positions.assign(in.positions, in.positions + n);
+  t.visible.assign(in.visible, in.visible + n);
+  return t;
+}
 
 Shard condition_shard(const MethodInput& in) {
   if (!in.shard) throw Error("compare: a sequence method needs the window's shard");
@@ -123,11 +217,7 @@ std::unique_ptr<CompareMethod> make_neighbour_fill(const MethodSpec& spec, const
   torch::set_num_threads(1);  // speed is reported per thread
   auto model = std::make_shared<NeighbourFillModel>(load_neighbour_fill_model(dir));
   model->nets.train(false);
-  auto m = std::make_unique<ShardSolverMethod>(
-      model->nets.config, Json{{"arch", "neighbour-fill"}, {"model", dir.string()}, {"fill", model->options.to_json()}});
-  m->solver = neighbour_fill_net_shard_solver(model->nets, model->options, &m->log, m->subject_lookup());
-  m->keep = model;
-  return m;
+  return std::make_unique<NeighbourFillMethod>(dir, std::move(model), settings);
 }
 
 }  // namespace omc::compare_detail

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "../train/train_fixtures.hpp"
+#include "nfill_fixture.hpp"
 #include "openmocap/compare/method_registry.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/compare/test_conditions.hpp"
@@ -95,6 +96,19 @@ TEST(CalibrationReuse, IkGroundTruthReusesIkMarkersDoesNot) {
   }
 }
 
+/// The window's input under `kind` as a real take gives it: no shard.
+MethodInput shardless_input(const Window& w, const ConditionInput& ci) {
+  MethodInput in;
+  in.shard_file = "take.c3d";
+  in.condition = "take";
+  in.frames = w.shard.frames;
+  in.markers = w.shard.markers;
+  in.positions = ci.positions.data();
+  in.visible = ci.visible.data();
+  in.fps = w.shard.fps;
+  return in;
+}
+
 // A real take has no shard (compare --real-take): ik-markers calibrates from
 // the markers it is given and solves.
 TEST(CalibrationReuse, IkMarkersSolvesWithoutAShard) {
@@ -104,14 +118,7 @@ TEST(CalibrationReuse, IkMarkersSolvesWithoutAShard) {
   s.ik_iterations = 5;
   auto m = make_method(parse_method_spec("ik-markers"), s);
   const ConditionInput ci = make_condition_input(w.shard, w.file, ConditionKind::RayRandom, w.rates, {});
-  MethodInput in;
-  in.shard_file = "take.c3d";
-  in.condition = "take";
-  in.frames = w.shard.frames;
-  in.markers = w.shard.markers;
-  in.positions = ci.positions.data();
-  in.visible = ci.visible.data();
-  in.fps = w.shard.fps;
+  const MethodInput in = shardless_input(w, ci);
   std::vector<SolverModel::Output> out;
   m->prepare(in);
   m->solve(in, out);
@@ -123,6 +130,51 @@ TEST(CalibrationReuse, IkMarkersSolvesWithoutAShard) {
   // ik-gt needs the ground truth a take does not have: a clear error.
   auto gt = make_method(parse_method_spec("ik-gt"), s);
   EXPECT_THROW(gt->prepare(in), Error);
+}
+
+// The registry's neighbour-fill serves both: with a shard its card's subject
+// (ground truth, once per window); without one (a real take) the subject
+// calibrated from the markers it is given, in prepare.
+TEST(CalibrationReuse, NeighbourFillSolvesWithoutAShard) {
+  const Window w = test_window();
+  const int F = w.shard.frames;
+  MethodSettings s = settings();
+  s.calib_solve_frames = 4;
+  const MethodSpec spec = parse_method_spec("neighbour-fill=" + test::tiny_neighbour_fill_model().string());
+  auto m = make_method(spec, s);
+  const ConditionInput ci = make_condition_input(w.shard, w.file, ConditionKind::RayRandom, w.rates, {});
+  const MethodInput in = shardless_input(w, ci);
+  std::vector<SolverModel::Output> out;
+  m->prepare(in);
+  m->solve(in, out);
+  ASSERT_EQ(static_cast<int>(out.size()), F);
+  int valid = 0;
+  for (int f = 0; f < F; ++f) {
+    int seen = 0;
+    for (int k = 0; k < in.markers; ++k) seen += in.visible[static_cast<size_t>(f) * in.markers + k] ? 1 : 0;
+    EXPECT_EQ(out[f].num_visible, seen) << f;
+    if (!out[f].valid) continue;
+    ++valid;
+    for (const auto& j : out[f].joints) EXPECT_TRUE(j.allFinite()) << f;
+  }
+  EXPECT_GT(valid, F / 2);
+  const Json info = m->info();
+  EXPECT_EQ(info["subject"], "markers (real take)");
+  EXPECT_EQ(info["calibrations"], 1);
+  EXPECT_EQ(info["calib_frames"], s.calib_frames);
+  EXPECT_FALSE(info["fill_rules"].empty());
+  // A window it was not prepared for: a clear error, not a stale subject.
+  MethodInput other = in;
+  other.frames = F - 5;
+  EXPECT_THROW(m->solve(other, out), Error);
+
+  // With a shard: the card's ground-truth subject, calibrated once per window.
+  auto ms = make_method(spec, s);
+  solve(*ms, w, ConditionKind::RayRandom, F);
+  solve(*ms, w, ConditionKind::Random, F);
+  EXPECT_EQ(ms->info()["calibrations"], 1);
+  EXPECT_EQ(ms->info()["calibration_reuses"], 1);
+  EXPECT_FALSE(ms->info().contains("subject"));
 }
 
 }  // namespace

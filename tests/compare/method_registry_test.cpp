@@ -53,6 +53,15 @@ TEST(MethodRegistry, EveryKindIsListedOnceWithItsTable) {
   EXPECT_TRUE(find_method_kind("neighbour-fill", "x").sequential);
 }
 
+// The methods calibrated from our body's ground truth, and only those, say
+// so (compare --real-take skips them: real_take_test.cpp).
+TEST(MethodRegistry, NeedsGroundTruthExactlyForIkGtAndHybrid) {
+  std::set<std::string> flagged;
+  for (const auto& k : method_kinds())
+    if (k.needs_ground_truth) flagged.insert(k.name);
+  EXPECT_EQ(flagged, (std::set<std::string>{"ik-gt", "hybrid"}));
+}
+
 TEST(MethodRegistry, BadEntriesGiveOneClearError) {
   std::string e = error_of([] { parse_method_spec("mosh++=x"); });
   EXPECT_NE(e.find("unknown method 'mosh++'"), std::string::npos) << e;

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "markdown_rows.hpp"
+#include "nfill_fixture.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
@@ -279,6 +280,62 @@ TEST(RealTakeCli, Cmu01_01AgainstItsAmcSolve) {
   ASSERT_EQ(cli(args).exit_code, 0);
   const std::string again = read_file(md);
   EXPECT_EQ(again.find(kRealTakeBegin), again.rfind(kRealTakeBegin));
+}
+
+// The registry's needs_ground_truth methods are skipped before anything is
+// loaded (the files here are empty); any other method is run.
+TEST(RealTakeCompare, SkipsExactlyTheMethodsThatNeedGroundTruth) {
+  const fs::path dir = test::temp_dir("real_take_skip");
+  RealTakeCompareOptions o;
+  o.take = dir / "t.c3d";
+  o.asf = dir / "s.asf";
+  o.amc = dir / "m.amc";
+  for (const auto& p : {o.take, o.asf, o.amc}) write_file_atomic(p, "");
+  o.methods.default_model = test::source_dir() / "models" / "default";
+  for (const auto& k : method_kinds())
+    if (k.needs_ground_truth) o.solvers.push_back(k.name);
+  ASSERT_EQ(o.solvers.size(), 2u);
+  const Json r = run_real_take_comparison(o);
+  EXPECT_TRUE(r["methods"].empty());
+  std::vector<std::string> skipped;
+  for (const auto& x : r["skipped"]) {
+    skipped.push_back(x["label"].get<std::string>());
+    EXPECT_NE(x["reason"].get<std::string>().find("ground truth"), std::string::npos);
+  }
+  EXPECT_EQ(skipped, o.solvers);
+  // ik-markers needs none: it is run, and the empty take is an error.
+  o.solvers = {"ik-markers"};
+  EXPECT_THROW(run_real_take_comparison(o), Error);
+}
+
+// neighbour-fill on a real take is the registry's method, its subject
+// calibrated from the take's markers.
+TEST(RealTakeCompare, NeighbourFillRunsOnCmu01_01) {
+  OMC_REQUIRE_DATA();
+  const fs::path c3d = test::data_path("markers/real/cmu/01_01.c3d");
+  if (!fs::exists(c3d) || !fs::exists(test::data_path("motions/cmu-asfamc/01_01.amc")))
+    GTEST_SKIP() << "CMU 01_01 not found";
+  RealTakeCompareOptions o;
+  o.take = c3d;
+  o.asf = test::data_path("motions/cmu-asfamc/01.asf");
+  o.amc = test::data_path("motions/cmu-asfamc/01_01.amc");
+  o.solvers = {"neighbour-fill=" + test::tiny_neighbour_fill_model().string(), "hybrid"};
+  o.methods.default_model = test::source_dir() / "models" / "default";
+  o.methods.calib_frames = 60;
+  o.methods.calib_solve_frames = 4;
+  o.take_options.max_frames = 120;
+  const Json r = run_real_take_comparison(o);
+  ASSERT_EQ(r["methods"].size(), 1u);
+  const Json& m = r["methods"][0];
+  EXPECT_EQ(m["label"], "neighbour-fill");
+  EXPECT_EQ(m["info"]["subject"], "markers (real take)");
+  EXPECT_EQ(m["info"]["calibrations"], 1);
+  EXPECT_EQ(m["frames"].get<int>() + m["invalid_frames"].get<int>() + m["excluded_frames"].get<int>(), 120);
+  EXPECT_GT(m["frames"].get<int>(), 100);
+  EXPECT_TRUE(m["jpe_cm"].is_number());
+  ASSERT_EQ(r["skipped"].size(), 1u);
+  EXPECT_EQ(r["skipped"][0]["label"], "hybrid");
+  EXPECT_NE(real_take_markdown(r).find("neighbour-fill rows"), std::string::npos);
 }
 
 TEST(RealTakeCli, BadInputIsOneLineAndExitOne) {

@@ -80,6 +80,10 @@ struct MethodKind {
   bool sequential = false;  ///< needs the frames in time order
   std::string description;  ///< one line for --help and the documents
   std::function<std::unique_ptr<CompareMethod>(const MethodSpec&, const MethodSettings&)> make;
+  /// Calibrates its subject from the window's ground truth (MethodInput::
+  /// shard): it cannot run on a real take, which has none (compare
+  /// --real-take skips it; ik-gt, hybrid).
+  bool needs_ground_truth = false;
 };
 
 /// Every registered kind (the order of --help).

@@ -132,11 +132,12 @@ struct RealTakeCompareOptions {
   std::function<void(const std::string&)> log;
 };
 
-/// Every method on the take. Methods that need our body's ground truth
-/// (ik-gt, hybrid) are skipped with a note; neighbour-fill runs with its
-/// subject calibrated from the take's markers (its card asks for ground
-/// truth, which a real take lacks). JSON: docs/FORMATS.md "Real-take
-/// compare output".
+/// Every method on the take (the registry's, each window a MethodInput
+/// without a shard). Methods that need our body's ground truth
+/// (MethodKind::needs_ground_truth: ik-gt, hybrid) are skipped with a note;
+/// neighbour-fill, given no shard, calibrates its subject from the take's
+/// markers (its card asks for ground truth, which a real take lacks). JSON:
+/// docs/FORMATS.md "Real-take compare output".
 Json run_real_take_comparison(const RealTakeCompareOptions& options);
 
 /// Markdown fragment of run_real_take_comparison's JSON (heading "###").
