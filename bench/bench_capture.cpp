@@ -120,14 +120,35 @@ void BM_PartUpdate(benchmark::State& state, RaycasterKind kind) {
     frames.push_back(f.ws.vertices);
   }
   auto rc = make_raycaster(kind);
+  const bool rigid = state.range(0) == 1;
+  if (rigid) rc->set_rigid_parts(s.body->triangle_rigid_joint);
   rc->set_mesh(frames[0].data(), s.body->vertex_count(), s.body->triangles.data(), s.body->triangle_count());
   int i = 0;
   for (auto _ : state) rc->update_vertices(frames[i++ % 16].data());
   state.SetItemsProcessed(state.iterations());
-  state.SetLabel(kind == RaycasterKind::Embree ? "refit + commit" : "triangle edges (SoA)");
+  state.SetLabel(kind == RaycasterKind::Embree ? (rigid ? "refit + rigid instances + commit" : "refit + commit")
+                                               : "triangle edges (SoA)");
 }
-BENCHMARK_CAPTURE(BM_PartUpdate, embree, RaycasterKind::Embree)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_PartUpdate, bruteforce, RaycasterKind::BruteForce)->Unit(benchmark::kMicrosecond);
+// Arg 1: the body's rigid parts declared (Embree: instances).
+BENCHMARK_CAPTURE(BM_PartUpdate, embree, RaycasterKind::Embree)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_PartUpdate, bruteforce, RaycasterKind::BruteForce)->Arg(0)->Unit(benchmark::kMicrosecond);
+
+// The first frame of a worker: building the acceleration structure.
+void BM_PartSetMesh(benchmark::State& state, RaycasterKind kind) {
+  const Scene& s = scene();
+  FrameState f;
+  forward_kinematics(s.body->skeleton, s.motion, 0, f.pose);
+  skin(*s.body, f.pose, f.ws);
+  const bool rigid = state.range(0) == 1;
+  for (auto _ : state) {
+    auto rc = make_raycaster(kind);
+    if (rigid) rc->set_rigid_parts(s.body->triangle_rigid_joint);
+    rc->set_mesh(f.ws.vertices.data(), s.body->vertex_count(), s.body->triangles.data(), s.body->triangle_count());
+    benchmark::DoNotOptimize(rc.get());
+  }
+  state.SetLabel(rigid ? "build, rigid parts as instances" : "build");
+}
+BENCHMARK_CAPTURE(BM_PartSetMesh, embree, RaycasterKind::Embree)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void BM_PartRays(benchmark::State& state, RaycasterKind kind) {
   const Scene& s = scene();
@@ -137,6 +158,8 @@ void BM_PartRays(benchmark::State& state, RaycasterKind kind) {
   skin_vertices(*s.body, f.ws);
   skin_markers(s.markers, f.ws, f.markers);
   auto rc = make_raycaster(kind);
+  const bool rigid = state.range(1) == 1;
+  if (rigid) rc->set_rigid_parts(s.body->triangle_rigid_joint);
   rc->set_mesh(f.ws.vertices.data(), s.body->vertex_count(), s.body->triangles.data(), s.body->triangle_count());
   VisibilityOptions o;
   o.count_all_cameras = state.range(0) == 1;
@@ -145,10 +168,13 @@ void BM_PartRays(benchmark::State& state, RaycasterKind kind) {
   for (auto _ : state) compute_visibility(s.rig, *rc, f.markers.data(), int(f.markers.size()), o, vis, cnt, &stats);
   state.SetItemsProcessed(state.iterations());
   state.counters["rays/frame"] = double(stats.rays) / double(state.iterations());
-  state.SetLabel(o.count_all_cameras ? "count_all_cameras" : "early exit");
+  state.SetLabel(std::string(o.count_all_cameras ? "count_all_cameras" : "early exit") +
+                 (rigid ? ", rigid parts as instances" : ""));
 }
-BENCHMARK_CAPTURE(BM_PartRays, embree, RaycasterKind::Embree)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_PartRays, bruteforce, RaycasterKind::BruteForce)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+// Args: {count_all_cameras, rigid parts declared}.
+BENCHMARK_CAPTURE(BM_PartRays, embree, RaycasterKind::Embree)
+    ->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_PartRays, bruteforce, RaycasterKind::BruteForce)->Args({0, 0})->Args({1, 0})->Unit(benchmark::kMicrosecond);
 
 // The paper's eq. 4 taken literally: the closest hit over all triangles
 // (nearest_hit), then t_closest < distance - epsilon; early exit over cameras.

@@ -79,7 +79,7 @@ int run_demo(const DemoOptions& o) {
     skin(*body, pose, ws);
     skin_markers(markers, ws, marker_pos);
     if (f == 0)
-      raycaster->set_mesh(ws.vertices.data(), body->vertex_count(), body->triangles.data(), body->triangle_count());
+      set_body_mesh(*raycaster, *body, ws);
     else
       raycaster->update_vertices(ws.vertices.data());
     const size_t row = static_cast<size_t>(f) * K;

@@ -122,6 +122,18 @@ void finish_instance(BodyInstance& b) {
       for (int k = 0; k < SkinWeights::kMaxInfluences; ++k) acc[b.weights.joints[b.triangles[t][c]][k]] = 0;
     b.triangle_dominant_joint[t] = best;
   }
+  b.triangle_rigid_joint.assign(b.triangles.size(), -1);
+  for (size_t t = 0; t < b.triangles.size(); ++t) {
+    const auto& tri = b.triangles[t];
+    const int j = b.weights.joints[tri[0]][0];
+    bool rigid = true;
+    for (int c = 0; c < 3; ++c) {
+      const int v = tri[c];
+      // Exactly one influence: skin_vertices then applies that joint's matrix alone.
+      rigid = rigid && b.weights.joints[v][0] == j && b.weights.weights[v][1] == 0.f;
+    }
+    if (rigid) b.triangle_rigid_joint[t] = j;
+  }
 }
 
 }  // namespace detail

@@ -61,6 +61,14 @@ void compute_visibility(const CameraRig& rig, const Raycaster& raycaster, const 
   visibility_impl(rig, raycaster, markers, n_markers, options, visible, camera_counts, stats);
 }
 
+void set_body_mesh(Raycaster& raycaster, const BodyInstance& body, const SkinWorkspace& ws) {
+  if (ws.vertices.size() != size_t(body.vertex_count()))
+    throw Error("ray caster: " + std::to_string(ws.vertices.size()) + " skinned vertices for a body of " +
+                std::to_string(body.vertex_count()));
+  raycaster.set_rigid_parts(body.triangle_rigid_joint);
+  raycaster.set_mesh(ws.vertices.data(), body.vertex_count(), body.triangles.data(), body.triangle_count());
+}
+
 std::uint8_t camera_marker_state(const CameraView& view, const Raycaster& raycaster, const Vec3f& marker,
                                  float epsilon) {
   if (!view.sees(marker)) return 0;
@@ -99,7 +107,7 @@ SequenceVisibility compute_sequence_visibility(const BodyInstance& body, const s
       skin_markers(markers, w.ws, w.marker_pos);
       if (!w.raycaster) {
         w.raycaster = make_raycaster(options.raycaster);
-        w.raycaster->set_mesh(w.ws.vertices.data(), body.vertex_count(), body.triangles.data(), body.triangle_count());
+        set_body_mesh(*w.raycaster, body, w.ws);
       } else {
         w.raycaster->update_vertices(w.ws.vertices.data());
       }

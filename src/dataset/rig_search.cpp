@@ -54,7 +54,7 @@ std::vector<RigCandidate> score_random_rigs(const BodyInstance& body, const std:
         skin_vertices(body, w.ws);
         skin_markers(markers, w.ws, w.marker_pos);
         if (fresh)
-          w.raycaster->set_mesh(w.ws.vertices.data(), body.vertex_count(), body.triangles.data(), body.triangle_count());
+          set_body_mesh(*w.raycaster, body, w.ws);
         else
           w.raycaster->update_vertices(w.ws.vertices.data());
         fresh = false;

@@ -346,8 +346,7 @@ SynthSummary run_synth(const SynthOptions& o) {
           skin_vertices(body, w.ws);
           skin_markers(markers, w.ws, w.marker_pos);
           if (f == 0)
-            w.raycaster->set_mesh(w.ws.vertices.data(), body.vertex_count(), body.triangles.data(),
-                                  body.triangle_count());
+            set_body_mesh(*w.raycaster, body, w.ws);
           else
             w.raycaster->update_vertices(w.ws.vertices.data());
           const size_t row = size_t(f) * K;

@@ -165,3 +165,35 @@ TEST(Skinning, EqualsReferenceLbsForEveryInfluenceCount) {
   EXPECT_GT(by_count[1], 0);
   EXPECT_GT(by_count[2] + by_count[3] + by_count[4], 0);
 }
+
+// triangle_rigid_joint marks exactly the triangles whose corners all follow
+// one joint alone: posed, each such triangle is that joint's matrix applied
+// to its rest corners, as a ray caster's rigid instance assumes.
+TEST(Skinning, TriangleRigidJointMarksExactlyTheOneJointTriangles) {
+  auto b = ProceduralModel().build();
+  ASSERT_EQ(b->triangle_rigid_joint.size(), b->triangles.size());
+  std::vector<Quat> local(b->joint_count(), Quat::Identity());
+  for (int j = 0; j < b->joint_count(); ++j)
+    local[j] = Quat(Eigen::AngleAxisd(0.1 + 0.3 * std::cos(1.3 * j), Vec3(0.5, std::sin(j), 1.0).normalized()));
+  Pose pose;
+  forward_kinematics(b->skeleton, local, Vec3(0.1, 0.2, 0.9), pose);
+  SkinWorkspace ws;
+  skin(*b, pose, ws);
+  int rigid = 0;
+  for (int t = 0; t < b->triangle_count(); ++t) {
+    const int j = b->triangle_rigid_joint[t];
+    bool one_joint = true;
+    for (int v : b->triangles[t])
+      one_joint = one_joint && b->weights.weights[v][1] == 0.f && b->weights.joints[v][0] == b->weights.joints[b->triangles[t][0]][0];
+    ASSERT_EQ(j >= 0, one_joint) << "triangle " << t;
+    if (j < 0) continue;
+    ++rigid;
+    ASSERT_EQ(j, b->weights.joints[b->triangles[t][0]][0]);
+    const Mat34f& M = ws.joint_matrices[j];
+    for (int v : b->triangles[t])
+      ASSERT_LT((M.leftCols<3>() * b->rest_vertices[v] + M.col(3) - ws.vertices[v]).norm(), 1e-6f) << "vertex " << v;
+  }
+  // Both kinds occur on the procedural body.
+  EXPECT_GT(rigid, 0);
+  EXPECT_LT(rigid, b->triangle_count());
+}

@@ -70,6 +70,10 @@ struct BodyInstance {
   SkinWeights weights;
   std::vector<int> vertex_dominant_joint;    ///< joint with the largest weight
   std::vector<int> triangle_dominant_joint;  ///< joint with the largest summed weight over its corners
+  /// The joint a triangle moves with rigidly (every corner skinned to it
+  /// with weight 1), or -1 when it deforms: the rigid parts a ray caster may
+  /// move as a whole (Raycaster::set_rigid_parts). Empty: not computed.
+  std::vector<int> triangle_rigid_joint;
   /// Triangle area by joint lookup etc. are left to callers.
 
   int vertex_count() const { return static_cast<int>(rest_vertices.size()); }

@@ -8,6 +8,11 @@
 //    (the paper's formulation), vectorisable over triangles.
 // Both count hits on either face of a triangle.
 //
+// Parts of the mesh that move rigidly (a skinned body's triangles whose
+// corners all follow one joint with weight 1: 58% of the MakeHuman body) can
+// be declared with set_rigid_parts(); Embree then moves each as one instance
+// of a static BVH instead of refitting it every frame.
+//
 // One Raycaster per thread: it holds the mesh of that thread's current
 // frame. Queries are const and may run concurrently on one raycaster once
 // set_mesh/update_vertices returned; those two must not overlap queries.
@@ -16,6 +21,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "openmocap/core/types.hpp"
 
@@ -45,6 +51,19 @@ class Raycaster {
                         int n_triangles) = 0;
   /// New positions for the same n_vertices vertices (Embree: refit).
   virtual void update_vertices(const Vec3f* vertices) = 0;
+
+  /// Optional hint, given before set_mesh: triangle_part[t] >= 0 names a
+  /// part whose triangles all move by one affine map from set_mesh's
+  /// vertices in every update_vertices (e.g. every corner skinned to the
+  /// same joint with weight 1; see BodyInstance::triangle_rigid_joint); -1:
+  /// the triangle deforms. Results are the same with or without it (up to
+  /// float round-off); only the speed changes. Embree moves each large part
+  /// as one instance instead of refitting it, the map fitted to four of its
+  /// vertices; update_vertices throws omc::Error when a fifth vertex is off
+  /// that map (a part that is not rigid). The brute force ignores the hint.
+  /// An empty vector clears it; set_mesh throws when the size is not its
+  /// triangle count.
+  virtual void set_rigid_parts(std::vector<int> triangle_part) { (void)triangle_part; }
 
   /// True when a triangle is hit at a distance t from `from` with
   /// 0 <= t < |to - from| - epsilon (the paper's eq. 4 with a margin, so a

@@ -9,11 +9,18 @@
 #include <vector>
 
 #include "openmocap/body/marker_attachment.hpp"
+#include "openmocap/body/skinning.hpp"
 #include "openmocap/capture/camera_rig.hpp"
 #include "openmocap/capture/raycaster.hpp"
 #include "openmocap/skeleton/motion.hpp"
 
 namespace omc {
+
+/// Sets the ray caster's mesh to the body skinned by `ws` (the first frame
+/// of a sequence), with the body's rigid parts declared
+/// (BodyInstance::triangle_rigid_joint); later frames then need only
+/// raycaster.update_vertices(ws.vertices.data()).
+void set_body_mesh(Raycaster& raycaster, const BodyInstance& body, const SkinWorkspace& ws);
 
 struct VisibilityOptions {
   /// Cameras that must see a marker for it to count as visible (optical
