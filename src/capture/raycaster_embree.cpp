@@ -3,8 +3,14 @@
 // RTC_BUILD_QUALITY_LOW and the triangle geometry RTC_BUILD_QUALITY_REFIT —
 // the only combination that refits in Embree 3.13 (every other one rebuilds,
 // 20-40x slower; ARCHITECTURE.md, measured facts). Per frame:
-// rtcUpdateGeometryBuffer + rtcCommitGeometry + rtcCommitScene. Occlusion
+// rtcUpdateGeometryBuffer + rtcCommitGeometry + rtcCommitScene, the commit
+// serial in the calling thread (callers parallelise over frames). Occlusion
 // uses rtcOccluded1 with tfar = distance - epsilon.
+//
+// Declared rigid parts (Raycaster::set_rigid_parts) of at least
+// kMinInstancedTriangles triangles become instances of static BVHs, placed
+// each frame by the affine map fitted to four of their vertices; only the
+// other triangles are refitted (docs/RESULTS.md, "Capture speed").
 //
 // Most body meshes are triangulated quads, so consecutive triangles that share
 // an edge are handed to Embree as one quad whose split is exactly those two
