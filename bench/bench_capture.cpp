@@ -145,6 +145,8 @@ void BM_PartSetMesh(benchmark::State& state, RaycasterKind kind) {
     if (rigid) rc->set_rigid_parts(s.body->triangle_rigid_joint);
     rc->set_mesh(f.ws.vertices.data(), s.body->vertex_count(), s.body->triangles.data(), s.body->triangle_count());
     benchmark::DoNotOptimize(rc.get());
+    state.counters["vertices_read"] = double(rc->vertices_read().empty() ? s.body->vertex_count()
+                                                                         : int(rc->vertices_read().size()));
   }
   state.SetLabel(rigid ? "build, rigid parts as instances" : "build");
 }

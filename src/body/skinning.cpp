@@ -49,6 +49,28 @@ void skin_vertices(const BodyInstance& body, SkinWorkspace& ws, bool with_normal
   }
 }
 
+void skin_vertex_subset(const BodyInstance& body, SkinWorkspace& ws, const std::vector<int>& only) {
+  if (ws.vertices.size() != size_t(body.vertex_count()))
+    throw Error("skinning: " + std::to_string(ws.vertices.size()) + " vertices in the workspace, the body has " +
+                std::to_string(body.vertex_count()) + " (skin every vertex once first)");
+  const Mat34f* M = ws.joint_matrices.data();
+  const auto* J = body.weights.joints.data();
+  const auto* W = body.weights.weights.data();
+  const Vec3f* P = body.rest_vertices.data();
+  Vec3f* out = ws.vertices.data();
+  for (int i : only) {  // the same arithmetic as the full loop, so the results are identical
+    const auto& j = J[i];
+    const auto& w = W[i];
+    if (w[1] == 0.f) {
+      const Mat34f& A = M[j[0]];
+      out[i] = A.leftCols<3>() * P[i] + A.col(3);
+      continue;
+    }
+    const Mat34f A = w[0] * M[j[0]] + w[1] * M[j[1]] + w[2] * M[j[2]] + w[3] * M[j[3]];
+    out[i] = A.leftCols<3>() * P[i] + A.col(3);
+  }
+}
+
 void skin(const BodyInstance& body, const Pose& pose, SkinWorkspace& ws, bool with_normals) {
   compute_skinning_matrices(body, pose, ws);
   skin_vertices(body, ws, with_normals);

@@ -172,6 +172,17 @@ class EmbreeRaycaster final : public Raycaster {
     for (int t = 0; t < n_triangles; ++t)
       if (!instanced[size_t(t)]) deforming.push_back(t);
     if (!deforming.empty() || parts_.empty()) add_deforming(vertices, n_vertices, triangles, deforming);
+    if (!parts_.empty()) {  // the deforming corners and each part's reference and probe vertices
+      std::vector<char> read(size_t(n_vertices), 0);
+      for (int t : deforming)
+        for (int c = 0; c < 3; ++c) read[size_t(triangles[t][c])] = 1;
+      for (const RigidPart& p : parts_) {
+        for (int r : p.ref) read[size_t(r)] = 1;
+        read[size_t(p.probe)] = 1;
+      }
+      for (int i = 0; i < n_vertices; ++i)
+        if (read[size_t(i)]) vertices_read_.push_back(i);
+    }
     commit_scene();
     check("building the scene");
   }
@@ -392,6 +403,7 @@ class EmbreeRaycaster final : public Raycaster {
     if (scene_) rtcReleaseScene(scene_);
     parts_.clear();
     part_of_instance_.clear();
+    vertices_read_.clear();
     quads_.clear();
     geometry_ = nullptr;
     scene_ = nullptr;

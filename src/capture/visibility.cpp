@@ -69,6 +69,19 @@ void set_body_mesh(Raycaster& raycaster, const BodyInstance& body, const SkinWor
   raycaster.set_mesh(ws.vertices.data(), body.vertex_count(), body.triangles.data(), body.triangle_count());
 }
 
+void track_body_mesh(Raycaster& raycaster, const BodyInstance& body, SkinWorkspace& ws, bool first_frame) {
+  if (first_frame || raycaster.vertex_count() != body.vertex_count()) {
+    skin_vertices(body, ws);
+    set_body_mesh(raycaster, body, ws);
+    return;
+  }
+  if (raycaster.vertices_read().empty())
+    skin_vertices(body, ws);
+  else
+    skin_vertex_subset(body, ws, raycaster.vertices_read());
+  raycaster.update_vertices(ws.vertices.data());
+}
+
 std::uint8_t camera_marker_state(const CameraView& view, const Raycaster& raycaster, const Vec3f& marker,
                                  float epsilon) {
   if (!view.sees(marker)) return 0;
@@ -103,14 +116,10 @@ SequenceVisibility compute_sequence_visibility(const BodyInstance& body, const s
     for (std::int64_t f = begin; f < end; ++f) {
       forward_kinematics(body.skeleton, motion, static_cast<int>(f), w.pose);
       compute_skinning_matrices(body, w.pose, w.ws);
-      skin_vertices(body, w.ws);
       skin_markers(markers, w.ws, w.marker_pos);
-      if (!w.raycaster) {
-        w.raycaster = make_raycaster(options.raycaster);
-        set_body_mesh(*w.raycaster, body, w.ws);
-      } else {
-        w.raycaster->update_vertices(w.ws.vertices.data());
-      }
+      const bool first = !w.raycaster;
+      if (first) w.raycaster = make_raycaster(options.raycaster);
+      track_body_mesh(*w.raycaster, body, w.ws, first);
       const size_t row = size_t(f) * K;
       compute_visibility(rig, *w.raycaster, w.marker_pos.data(), K, options.visibility, &out.visible[row],
                          &out.camera_counts[row], &w.stats);

@@ -51,12 +51,8 @@ std::vector<RigCandidate> score_random_rigs(const BodyInstance& body, const std:
       for (std::int64_t f = f0; f < f1; ++f) {
         forward_kinematics(body.skeleton, motion, static_cast<int>(f), w.pose);
         compute_skinning_matrices(body, w.pose, w.ws);
-        skin_vertices(body, w.ws);
         skin_markers(markers, w.ws, w.marker_pos);
-        if (fresh)
-          set_body_mesh(*w.raycaster, body, w.ws);
-        else
-          w.raycaster->update_vertices(w.ws.vertices.data());
+        track_body_mesh(*w.raycaster, body, w.ws, fresh);
         fresh = false;
         for (int c = 0; c < N; ++c)
           compute_visibility(cands[c].rig, *w.raycaster, w.marker_pos.data(), K, o.visibility,

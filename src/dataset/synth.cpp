@@ -343,12 +343,8 @@ SynthSummary run_synth(const SynthOptions& o) {
         for (int f = 0; f < F; ++f) {
           forward_kinematics(body.skeleton, rm, f, w.pose);
           compute_skinning_matrices(body, w.pose, w.ws);
-          skin_vertices(body, w.ws);
           skin_markers(markers, w.ws, w.marker_pos);
-          if (f == 0)
-            set_body_mesh(*w.raycaster, body, w.ws);
-          else
-            w.raycaster->update_vertices(w.ws.vertices.data());
+          track_body_mesh(*w.raycaster, body, w.ws, f == 0);
           const size_t row = size_t(f) * K;
           compute_visibility(rig, *w.raycaster, w.marker_pos.data(), K, o.visibility, &vis[row], &s.cameras[row]);
           for (int k = 0; k < K; ++k) clean[row + k] = w.marker_pos[k].cast<float>();

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <tbb/enumerable_thread_specific.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 #include <random>
 #include <cmath>
@@ -215,6 +217,52 @@ TEST(Raycaster, RigidPartsGiveTheSameHitsAsAPlainMesh) {
   EXPECT_GT(tested, 2000);
   EXPECT_GT(hits, tested / 4);
   EXPECT_GT(occluded, tested / 10);
+}
+
+// With rigid parts Embree reads only some vertices (vertices_read): the
+// others may hold anything, here NaN, and the hits are still those of the
+// whole current mesh.
+TEST(Raycaster, VerticesNotReadMayBeStale) {
+  if (!embree_available()) GTEST_SKIP() << "no Embree in this build";
+  const PartsScene scene;
+  const int nv = int(scene.rest.size()), nt = int(scene.tris.size());
+  auto rigid = make_raycaster(RaycasterKind::Embree);
+  auto brute = make_raycaster(RaycasterKind::BruteForce);
+  rigid->set_rigid_parts(scene.part);
+  rigid->set_mesh(scene.rest.data(), nv, scene.tris.data(), nt);
+  brute->set_mesh(scene.rest.data(), nv, scene.tris.data(), nt);
+  EXPECT_TRUE(brute->vertices_read().empty());
+  const std::vector<int>& read = rigid->vertices_read();
+  ASSERT_FALSE(read.empty());
+  EXPECT_TRUE(std::is_sorted(read.begin(), read.end()));
+  // Every sheet vertex (it deforms), and at most 5 per sphere (its map's).
+  int per_part[2] = {0, 0}, sheet = 0;
+  for (int i : read) (scene.vertex_part[size_t(i)] < 0 ? sheet : per_part[scene.vertex_part[size_t(i)]])++;
+  EXPECT_EQ(sheet, int(std::count(scene.vertex_part.begin(), scene.vertex_part.end(), -1)));
+  EXPECT_LE(per_part[0], 5);
+  EXPECT_LE(per_part[1], 5);
+  std::vector<char> is_read(size_t(nv), 0);
+  for (int i : read) is_read[size_t(i)] = 1;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  int occluded = 0;
+  for (int f = 1; f < 4; ++f) {
+    const std::vector<Vec3f> v = scene.frame(f);
+    std::vector<Vec3f> stale = v;
+    for (int i = 0; i < nv; ++i)
+      if (!is_read[size_t(i)]) stale[size_t(i)] = Vec3f::Constant(std::numeric_limits<float>::quiet_NaN());
+    rigid->update_vertices(stale.data());
+    brute->update_vertices(v.data());
+    for (int r = 0; r < 300; ++r) {
+      const Vec3f from = Vec3f(u(rng), u(rng), u(rng)).normalized() * 5.f;
+      const Vec3f to(1.5f * u(rng), 1.5f * u(rng), 1.5f * u(rng));
+      if (segment_to_nearest_edge(from, to, v.data(), scene.tris.data(), nt) < 1e-4) continue;
+      const bool o = brute->occluded(from, to, 1e-3f);
+      occluded += o;
+      ASSERT_EQ(rigid->occluded(from, to, 1e-3f), o) << "frame " << f << " ray " << r;
+    }
+  }
+  EXPECT_GT(occluded, 50);
 }
 
 TEST(Raycaster, RigidPartsAreChecked) {

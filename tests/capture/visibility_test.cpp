@@ -4,6 +4,7 @@
 
 #include "capture_test_util.hpp"
 #include "openmocap/core/error.hpp"
+#include "openmocap/skeleton/kinematics.hpp"
 
 using namespace omc;
 
@@ -118,6 +119,43 @@ TEST_F(SequenceVisibilityTest, ParallelEqualsSerialAndBackendsAgree) {
   const double hidden = double(std::count(par.visible.begin(), par.visible.end(), 0)) / par.visible.size();
   EXPECT_GT(hidden, 0.001);
   EXPECT_LT(hidden, 0.30);
+}
+
+// The generator skins only the vertices the ray caster reads after the first
+// frame (track_body_mesh). That must change nothing: the same verdicts and
+// camera counts as skinning every vertex of every frame.
+TEST_F(SequenceVisibilityTest, SkinningOnlyTheVerticesReadChangesNothing) {
+  const CameraRig rig = CameraRig::preset("ring12");
+  const auto& markers = test::capture_markers();
+  for (auto k : kinds()) {
+    SequenceVisibilityOptions o;
+    o.raycaster = k;
+    o.serial = true;
+    const auto tracked = compute_sequence_visibility(*body, markers, motion, rig, o);
+    auto rc = make_raycaster(k);
+    SkinWorkspace ws;
+    Pose pose;
+    std::vector<Vec3> m;
+    std::vector<std::uint8_t> visible(size_t(motion.frames) * markers.size()), counts(visible.size());
+    for (int f = 0; f < motion.frames; ++f) {
+      forward_kinematics(body->skeleton, motion, f, pose);
+      skin(*body, pose, ws);
+      skin_markers(markers, ws, m);
+      if (f == 0) set_body_mesh(*rc, *body, ws);
+      else rc->update_vertices(ws.vertices.data());
+      const size_t row = size_t(f) * markers.size();
+      compute_visibility(rig, *rc, m.data(), int(m.size()), o.visibility, &visible[row], &counts[row]);
+    }
+    EXPECT_EQ(tracked.visible, visible) << to_string(k);
+    EXPECT_EQ(tracked.camera_counts, counts) << to_string(k);
+    if (k == RaycasterKind::Embree) {
+      // ... while Embree really reads fewer vertices than the body has.
+      EXPECT_FALSE(rc->vertices_read().empty());
+      EXPECT_LT(rc->vertices_read().size(), size_t(body->vertex_count()));
+    } else {
+      EXPECT_TRUE(rc->vertices_read().empty());  // the brute force reads them all
+    }
+  }
 }
 
 TEST_F(SequenceVisibilityTest, SparseRigsHideMoreMarkers) {

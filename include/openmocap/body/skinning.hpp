@@ -47,6 +47,10 @@ void compute_skinning_matrices(const BodyInstance& body, const Pose& pose, SkinW
 void skin(const BodyInstance& body, const Pose& pose, SkinWorkspace& ws, bool with_normals = false);
 /// Skins vertices with ws.joint_matrices already computed.
 void skin_vertices(const BodyInstance& body, SkinWorkspace& ws, bool with_normals = false);
+/// Skins only the vertices `only` (indices; the others keep their values:
+/// ws.vertices must already hold the body's vertex count), no normals. For a
+/// caller that needs only some vertices, e.g. Raycaster::vertices_read.
+void skin_vertex_subset(const BodyInstance& body, SkinWorkspace& ws, const std::vector<int>& only);
 
 /// Rest position of a surface point (throws omc::Error for a bad triangle).
 Vec3 rest_point(const BodyInstance& body, const SurfacePoint& point);

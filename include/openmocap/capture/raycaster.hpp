@@ -75,10 +75,17 @@ class Raycaster {
 
   int vertex_count() const { return n_vertices_; }
   int triangle_count() const { return n_triangles_; }
+  /// The vertices that update_vertices reads, ascending; empty: all of
+  /// them. Set by set_mesh. A caller may compute only these each frame
+  /// (skin only them) and leave the others stale: Embree with rigid parts
+  /// reads the deforming triangles' corners and four or five vertices per
+  /// part, not the parts' insides.
+  const std::vector<int>& vertices_read() const { return vertices_read_; }
 
  protected:
   int n_vertices_ = 0;
   int n_triangles_ = 0;
+  std::vector<int> vertices_read_;
 };
 
 /// Throws omc::Error for Embree in a build without it.

@@ -22,6 +22,12 @@ namespace omc {
 /// raycaster.update_vertices(ws.vertices.data()).
 void set_body_mesh(Raycaster& raycaster, const BodyInstance& body, const SkinWorkspace& ws);
 
+/// One frame of a sequence, after compute_skinning_matrices: the first
+/// frame skins every vertex and sets the mesh (set_body_mesh); later frames
+/// skin only the vertices the ray caster reads (Raycaster::vertices_read)
+/// and update it. ws.vertices is then only partly current.
+void track_body_mesh(Raycaster& raycaster, const BodyInstance& body, SkinWorkspace& ws, bool first_frame);
+
 struct VisibilityOptions {
   /// Cameras that must see a marker for it to count as visible (optical
   /// systems triangulate from 2 or more).
