@@ -76,12 +76,9 @@ int run_demo(const DemoOptions& o) {
   VisibilityOptions vo;
   for (int f = 0; f < F; ++f) {
     forward_kinematics(body->skeleton, motion, f, pose);
-    skin(*body, pose, ws);
+    compute_skinning_matrices(*body, pose, ws);
     skin_markers(markers, ws, marker_pos);
-    if (f == 0)
-      set_body_mesh(*raycaster, *body, ws);
-    else
-      raycaster->update_vertices(ws.vertices.data());
+    track_body_mesh(*raycaster, *body, ws, f == 0);
     const size_t row = static_cast<size_t>(f) * K;
     compute_visibility(rig, *raycaster, marker_pos.data(), K, vo, &ray_vis[row], &cams[row]);
     for (int k = 0; k < K; ++k) {

@@ -1,6 +1,8 @@
 #include "openmocap/body/skinning.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 
 #include "openmocap/core/error.hpp"
 
@@ -20,55 +22,63 @@ void compute_skinning_matrices(const BodyInstance& body, const Pose& pose, SkinW
   }
 }
 
+namespace {
+
+/// The arrays one skinning loop reads, taken out of their vectors once (so
+/// that the loop need not reload them after every store).
+struct SkinArrays {
+  const Mat34f* M;
+  const std::array<std::uint16_t, SkinWeights::kMaxInfluences>* J;
+  const std::array<float, SkinWeights::kMaxInfluences>* W;
+  const Vec3f* P;
+  const Vec3f* N;
+  SkinArrays(const BodyInstance& body, const SkinWorkspace& ws)
+      : M(ws.joint_matrices.data()), J(body.weights.joints.data()), W(body.weights.weights.data()),
+        P(body.rest_vertices.data()), N(body.rest_normals.data()) {}
+};
+
+/// Skins vertex i into out[i] (and normals[i] when kNormals). All
+/// four slots, unused ones with weight 0 on joint 0: no branch to
+/// mispredict, and w * M adds exactly 0 (the profile's hot loop; RESULTS,
+/// "Capture speed"); one influence (62% of the MakeHuman vertices) is a
+/// rigid transform.
+template <bool kNormals>
+inline void skin_vertex(const SkinArrays& a, int i, Vec3f* out, Vec3f* normals) {
+  static_assert(SkinWeights::kMaxInfluences == 4);
+  const auto& j = a.J[i];
+  const auto& w = a.W[i];
+  if (w[1] == 0.f) {
+    const Mat34f& A = a.M[j[0]];
+    out[i] = A.leftCols<3>() * a.P[i] + A.col(3);
+    if constexpr (kNormals) normals[i] = (A.leftCols<3>() * a.N[i]).normalized();
+    return;
+  }
+  const Mat34f A = w[0] * a.M[j[0]] + w[1] * a.M[j[1]] + w[2] * a.M[j[2]] + w[3] * a.M[j[3]];
+  out[i] = A.leftCols<3>() * a.P[i] + A.col(3);
+  if constexpr (kNormals) normals[i] = (A.leftCols<3>() * a.N[i]).normalized();
+}
+
+}  // namespace
+
 void skin_vertices(const BodyInstance& body, SkinWorkspace& ws, bool with_normals) {
   const int nv = body.vertex_count();
   ws.vertices.resize(nv);
   if (with_normals) ws.normals.resize(nv);
-  const Mat34f* M = ws.joint_matrices.data();
-  const auto* J = body.weights.joints.data();
-  const auto* W = body.weights.weights.data();
-  const Vec3f* P = body.rest_vertices.data();
-  const Vec3f* N = body.rest_normals.data();
+  const SkinArrays a(body, ws);
   Vec3f* out = ws.vertices.data();
-  static_assert(SkinWeights::kMaxInfluences == 4);
-  for (int i = 0; i < nv; ++i) {
-    // All four slots, unused ones with weight 0 on joint 0: no branch to
-    // mispredict, and w * M adds exactly 0 (the profile's hot loop; RESULTS,
-    // "Capture speed").
-    const auto& j = J[i];
-    const auto& w = W[i];
-    if (w[1] == 0.f) {  // one influence (62% of the MakeHuman vertices): a rigid transform
-      const Mat34f& A = M[j[0]];
-      out[i] = A.leftCols<3>() * P[i] + A.col(3);
-      if (with_normals) ws.normals[i] = (A.leftCols<3>() * N[i]).normalized();
-      continue;
-    }
-    const Mat34f A = w[0] * M[j[0]] + w[1] * M[j[1]] + w[2] * M[j[2]] + w[3] * M[j[3]];
-    out[i] = A.leftCols<3>() * P[i] + A.col(3);
-    if (with_normals) ws.normals[i] = (A.leftCols<3>() * N[i]).normalized();
-  }
+  if (with_normals)
+    for (int i = 0; i < nv; ++i) skin_vertex<true>(a, i, out, ws.normals.data());
+  else
+    for (int i = 0; i < nv; ++i) skin_vertex<false>(a, i, out, nullptr);
 }
 
 void skin_vertex_subset(const BodyInstance& body, SkinWorkspace& ws, const std::vector<int>& only) {
   if (ws.vertices.size() != size_t(body.vertex_count()))
     throw Error("skinning: " + std::to_string(ws.vertices.size()) + " vertices in the workspace, the body has " +
                 std::to_string(body.vertex_count()) + " (skin every vertex once first)");
-  const Mat34f* M = ws.joint_matrices.data();
-  const auto* J = body.weights.joints.data();
-  const auto* W = body.weights.weights.data();
-  const Vec3f* P = body.rest_vertices.data();
+  const SkinArrays a(body, ws);
   Vec3f* out = ws.vertices.data();
-  for (int i : only) {  // the same arithmetic as the full loop, so the results are identical
-    const auto& j = J[i];
-    const auto& w = W[i];
-    if (w[1] == 0.f) {
-      const Mat34f& A = M[j[0]];
-      out[i] = A.leftCols<3>() * P[i] + A.col(3);
-      continue;
-    }
-    const Mat34f A = w[0] * M[j[0]] + w[1] * M[j[1]] + w[2] * M[j[2]] + w[3] * M[j[3]];
-    out[i] = A.leftCols<3>() * P[i] + A.col(3);
-  }
+  for (int i : only) skin_vertex<false>(a, i, out, nullptr);
 }
 
 void skin(const BodyInstance& body, const Pose& pose, SkinWorkspace& ws, bool with_normals) {
