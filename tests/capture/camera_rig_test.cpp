@@ -180,9 +180,11 @@ TEST(CameraRig, RandomRigsAreReproducibleAndInsideTheirRanges) {
 TEST(CameraRig, ValidateWarnsAboutCamerasInsideTheBodyOrLookingAway) {
   const auto body = test::capture_body();
   std::vector<Camera> cams = CameraRig::ring(8).cameras();
-  // Inside the chest of the rest body (between the shoulders, at chest height).
-  const Vec3 chest = 0.5 * (body->rest_joints[body->skeleton.index_of("Spine1")] +
-                            body->rest_joints[body->skeleton.index_of("Neck")]);
+  // Inside the chest of the rest body, below the shoulders: the procedural
+  // body (no shared data) overlaps its closed parts at the neck and
+  // shoulders, where a crossing-parity test sees two surfaces.
+  const Vec3 chest = 0.5 * (body->rest_joints[body->skeleton.index_of("Spine")] +
+                            body->rest_joints[body->skeleton.index_of("Spine1")]);
   cams.push_back(Camera::look_at("inside", chest, Vec3(0, -3, 1)));
   cams.push_back(Camera::look_at("away", Vec3(4, 0, 2), Vec3(8, 0, 2)));
   cams.push_back(Camera::look_at("tooshort", Vec3(0, 30, 2), Vec3(0, 0, 1)));
