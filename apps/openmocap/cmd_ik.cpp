@@ -255,27 +255,32 @@ Runner register_ik(CLI::App& app) {
     }
     if (json_out == "-") {
       std::cout << r.dump(2) << "\n";
-    } else {
-      fmt::print("ik: {} frames of {} ({} markers), calibration {}\n", F, input, K, calibrate);
-      fmt::print("  solve        {:.1f} frames/s, {:.1f} LM iterations per frame, {} flagged frames\n",
-                 r["frames_per_second"].get<double>(), r["mean_iterations"].get<double>(), sol.flagged_frames);
-      if (r.contains("metrics")) {
-        const auto& m = r["metrics"];
-        fmt::print("  JPE          {:.3f} cm\n  JOE          {:.3f} deg\n", m.value("jpe_cm", NAN), m.value("joe_deg", NAN));
-        fmt::print("  markers      occluded {:.3f} cm, visible {:.3f} cm\n", m.value("marker_occluded_cm", NAN),
-                   m.value("marker_visible_cm", NAN));
-      }
-      if (r.contains("network_metrics"))
-        fmt::print("  network      JPE {:.3f} cm, JOE {:.3f} deg (the hybrid's guess alone)\n",
-                   r["network_metrics"].value("jpe_cm", NAN), r["network_metrics"].value("joe_deg", NAN));
-      if (r.contains("neighbour_fill"))
-        fmt::print("  neighbour fill: occluded markers {:.3f} cm ({} filled, {} unfilled)\n",
-                   r["neighbour_fill"].value("marker_occluded_cm", NAN),
-                   r["neighbour_fill"]["occluded_filled"].get<std::int64_t>(),
-                   r["neighbour_fill"]["occluded_unfilled"].get<std::int64_t>());
-      fmt::print("  wrote        {}\n", out);
-      if (!json_out.empty()) save_json(json_out, r);
+      return 0;
     }
+    // Written before the summary so that nothing printed can lose it.
+    if (!json_out.empty()) save_json(json_out, r);
+    // A metric without a sample (no occluded marker, say) is null in the JSON.
+    auto num = [](const Json& o, const char* key) {
+      return o.contains(key) && o[key].is_number() ? o[key].get<double>() : NAN;
+    };
+    fmt::print("ik: {} frames of {} ({} markers), calibration {}\n", F, input, K, calibrate);
+    fmt::print("  solve        {:.1f} frames/s, {:.1f} LM iterations per frame, {} flagged frames\n",
+               num(r, "frames_per_second"), num(r, "mean_iterations"), sol.flagged_frames);
+    if (r.contains("metrics")) {
+      const auto& m = r["metrics"];
+      fmt::print("  JPE          {:.3f} cm\n  JOE          {:.3f} deg\n", num(m, "jpe_cm"), num(m, "joe_deg"));
+      fmt::print("  markers      occluded {:.3f} cm, visible {:.3f} cm\n", num(m, "marker_occluded_cm"),
+                 num(m, "marker_visible_cm"));
+    }
+    if (r.contains("network_metrics"))
+      fmt::print("  network      JPE {:.3f} cm, JOE {:.3f} deg (the hybrid's guess alone)\n",
+                 num(r["network_metrics"], "jpe_cm"), num(r["network_metrics"], "joe_deg"));
+    if (r.contains("neighbour_fill"))
+      fmt::print("  neighbour fill: occluded markers {:.3f} cm ({} filled, {} unfilled)\n",
+                 num(r["neighbour_fill"], "marker_occluded_cm"),
+                 r["neighbour_fill"]["occluded_filled"].get<std::int64_t>(),
+                 r["neighbour_fill"]["occluded_unfilled"].get<std::int64_t>());
+    fmt::print("  wrote        {}{}\n", out, json_out.empty() ? std::string() : ", " + json_out);
     return 0;
   };
 }

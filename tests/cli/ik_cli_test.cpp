@@ -3,11 +3,13 @@
 // take's frames and report JPE / JOE; bad input exits 1 with one line.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <nlohmann/json.hpp>
 
 #include "openmocap/core/file.hpp"
+#include "openmocap/core/npz.hpp"
 #include "openmocap/io/bvh.hpp"
 #include "test_data.hpp"
 
@@ -58,6 +60,32 @@ TEST(CliIk, SolvesTheDemoTakeWithBothCalibrations) {
     EXPECT_EQ(m.motion.frames, 40);
     EXPECT_EQ(m.skeleton.size(), static_cast<int>(j["bone_lengths"].size()) + 1);
   }
+}
+
+// A take with every marker seen has no occluded-marker error: the JSON says
+// null, the summary says nan, and the command still succeeds and writes both
+// files (it used to throw on the null after solving, and lose the JSON).
+TEST(CliIk, EveryMarkerVisibleStillWritesTheResult) {
+  const auto& d = demo();
+  ASSERT_EQ(d.run.exit_code, 0) << d.run.output;
+  const fs::path tmp = test::temp_dir("ik_cli_all_visible");
+  NpzArchive z = read_npz(d.dir / "markers.npz");
+  ASSERT_TRUE(z.count("M") && z.count("M1") && z.count("visible"));
+  z["M1"] = z.at("M");
+  auto& v = z.at("visible");
+  std::fill(v.data.begin(), v.data.end(), '\1');
+  write_npz(tmp / "all_visible.npz", z);
+  const fs::path bvh = tmp / "ik.bvh", js = tmp / "ik.json";
+  const auto r = test::run_command(cli() + " ik " + quote(tmp / "all_visible.npz") +
+                                   " --calibrate gt --frames 20 --out " + quote(bvh) + " --json " + quote(js));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("occluded nan cm"), std::string::npos) << r.output;
+  ASSERT_TRUE(fs::exists(bvh));
+  const json j = json::parse(read_file(js));
+  EXPECT_TRUE(j["metrics"]["marker_occluded_cm"].is_null());
+  EXPECT_TRUE(j["metrics"]["marker_visible_cm"].is_number());
+  EXPECT_EQ(j["neighbour_fill"]["occluded_filled"], 0);
+  EXPECT_LT(j["metrics"]["jpe_cm"].get<double>(), 5.0);
 }
 
 TEST(CliIk, BadInputExitsOne) {
