@@ -14,6 +14,7 @@
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
 #include "openmocap/core/json.hpp"
+#include "openmocap/core/json_number.hpp"
 #if OPENMOCAP_HAVE_TORCH
 #include "openmocap/compare/comparison.hpp"
 #include "openmocap/compare/real_take.hpp"
@@ -108,10 +109,10 @@ int run_real_take(const std::string& take, const std::string& reference, int win
   if (!md_path.parent_path().empty()) fs::create_directories(md_path.parent_path());
   write_file_atomic(md_path, splice_marked(existing, real_take_markdown(res), kRealTakeBegin, kRealTakeEnd));
   save_json(json_path, res);
-  auto v = [](const Json& x) { return x.is_number() ? fmt::format("{:.2f}", x.get<double>()) : std::string("n/a"); };
   for (const auto& m : res["methods"])
     fmt::print("{:<26} JPE {} cm  offset-free {} cm  offset-free JOE {} deg  {} frames\n",
-               m["label"].get<std::string>(), v(m["jpe_cm"]), v(m["jpe_offset_free_cm"]), v(m["joe_offset_free_deg"]),
+               m["label"].get<std::string>(), format_json_number(m["jpe_cm"]),
+               format_json_number(m["jpe_offset_free_cm"]), format_json_number(m["joe_offset_free_deg"]),
                m["frames"].get<int>());
   for (const auto& s : res["skipped"])
     fmt::print("{:<26} skipped: {}\n", s["label"].get<std::string>(), s["reason"].get<std::string>());
@@ -209,8 +210,8 @@ Runner register_compare(CLI::App& app) {
       std::string line = fmt::format("{:<22}", m["label"].get<std::string>());
       for (const auto& c : r["conditions"]) {
         const Json& mc = m["conditions"][c["name"].get<std::string>()];
-        auto v = [&](const char* k) { return mc[k].is_number() ? fmt::format("{:.2f}", mc[k].get<double>()) : "n/a"; };
-        line += fmt::format("  {} {} cm / {} deg", c["name"].get<std::string>(), v("jpe_cm"), v("joe_deg"));
+        line += fmt::format("  {} {} cm / {} deg", c["name"].get<std::string>(), format_json_number(mc["jpe_cm"]),
+                            format_json_number(mc["joe_deg"]));
       }
       line += fmt::format("  {:.1f} frames/s", m["frames_per_second"].get<double>());
       fmt::print("{}\n", line);

@@ -24,6 +24,7 @@
 #include "openmocap/core/assets.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
+#include "openmocap/core/json_number.hpp"
 #include "openmocap/core/npz.hpp"
 #include "openmocap/dataset/synth.hpp"
 #include "openmocap/io/bvh.hpp"
@@ -164,14 +165,13 @@ int run_demo(const DemoOptions& o) {
   Json data = solution_json(solver, take, s);
   save_json(out / "solved.json", data);
   const Json met = data.value("metrics", Json::object());
-  auto num = [&](const char* k) {
-    return met.contains(k) && met[k].is_number() ? fmt::format("{:.2f}", met[k].get<double>()) : std::string("n/a");
-  };
   fmt::print("  solver      {} (width {}, {} + {} blocks; trained {:.0f} min) at {:.0f} frames/s\n",
              model_dir.string(), solver.config().width, solver.config().depth, solver.config().rot_depth,
              solver.card().training_time_s / 60.0, s.seconds > 0 ? F / s.seconds : 0.0);
   fmt::print("  accuracy    JPE {} cm, JOE {} deg; markers: occluded {} cm, visible {} cm ({} frames unsolved)\n",
-             num("jpe_cm"), num("joe_deg"), num("marker_occluded_cm"), num("marker_visible_cm"), s.invalid_frames);
+             format_json_number(met.value("jpe_cm", Json())), format_json_number(met.value("joe_deg", Json())),
+             format_json_number(met.value("marker_occluded_cm", Json())),
+             format_json_number(met.value("marker_visible_cm", Json())), s.invalid_frames);
   fmt::print("  wrote       {}: demo.bvh (solved), truth.bvh, markers.npz, solved.json\n", out.string());
   return 0;
 }

@@ -18,6 +18,7 @@
 #include "openmocap/baselines/subject.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/json.hpp"
+#include "openmocap/core/json_number.hpp"
 #include "openmocap/io/bvh.hpp"
 #include "openmocap/solver/metrics.hpp"
 #include "openmocap/solver/model_config.hpp"
@@ -260,24 +261,24 @@ Runner register_ik(CLI::App& app) {
     // Written before the summary so that nothing printed can lose it.
     if (!json_out.empty()) save_json(json_out, r);
     // A metric without a sample (no occluded marker, say) is null in the JSON.
-    auto num = [](const Json& o, const char* key) {
-      return o.contains(key) && o[key].is_number() ? o[key].get<double>() : NAN;
-    };
     fmt::print("ik: {} frames of {} ({} markers), calibration {}\n", F, input, K, calibrate);
     fmt::print("  solve        {:.1f} frames/s, {:.1f} LM iterations per frame, {} flagged frames\n",
-               num(r, "frames_per_second"), num(r, "mean_iterations"), sol.flagged_frames);
+               json_number_or_nan(r, "frames_per_second"), json_number_or_nan(r, "mean_iterations"),
+               sol.flagged_frames);
     if (r.contains("metrics")) {
       const auto& m = r["metrics"];
-      fmt::print("  JPE          {:.3f} cm\n  JOE          {:.3f} deg\n", num(m, "jpe_cm"), num(m, "joe_deg"));
-      fmt::print("  markers      occluded {:.3f} cm, visible {:.3f} cm\n", num(m, "marker_occluded_cm"),
-                 num(m, "marker_visible_cm"));
+      fmt::print("  JPE          {:.3f} cm\n  JOE          {:.3f} deg\n", json_number_or_nan(m, "jpe_cm"),
+                 json_number_or_nan(m, "joe_deg"));
+      fmt::print("  markers      occluded {:.3f} cm, visible {:.3f} cm\n", json_number_or_nan(m, "marker_occluded_cm"),
+                 json_number_or_nan(m, "marker_visible_cm"));
     }
     if (r.contains("network_metrics"))
       fmt::print("  network      JPE {:.3f} cm, JOE {:.3f} deg (the hybrid's guess alone)\n",
-                 num(r["network_metrics"], "jpe_cm"), num(r["network_metrics"], "joe_deg"));
+                 json_number_or_nan(r["network_metrics"], "jpe_cm"),
+                 json_number_or_nan(r["network_metrics"], "joe_deg"));
     if (r.contains("neighbour_fill"))
       fmt::print("  neighbour fill: occluded markers {:.3f} cm ({} filled, {} unfilled)\n",
-                 num(r["neighbour_fill"], "marker_occluded_cm"),
+                 json_number_or_nan(r["neighbour_fill"], "marker_occluded_cm"),
                  r["neighbour_fill"]["occluded_filled"].get<std::int64_t>(),
                  r["neighbour_fill"]["occluded_unfilled"].get<std::int64_t>());
     fmt::print("  wrote        {}{}\n", out, json_out.empty() ? std::string() : ", " + json_out);

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/json_number.hpp"
 #include "openmocap/core/rotation.hpp"
 
 namespace omc {
@@ -97,11 +98,10 @@ MetricsAccumulator::Result MetricsAccumulator::result() const {
 }
 
 Json MetricsAccumulator::Result::to_json() const {
-  auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
-  return Json{{"jpe_cm", num(jpe_cm)},
-              {"joe_deg", num(joe_deg)},
-              {"marker_occluded_cm", num(marker_occluded_cm)},
-              {"marker_visible_cm", num(marker_visible_cm)},
+  return Json{{"jpe_cm", json_number_or_null(jpe_cm)},
+              {"joe_deg", json_number_or_null(joe_deg)},
+              {"marker_occluded_cm", json_number_or_null(marker_occluded_cm)},
+              {"marker_visible_cm", json_number_or_null(marker_visible_cm)},
               {"frames", frames}};
 }
 

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/json_number.hpp"
 #include "openmocap/core/progress.hpp"
 
 namespace omc {
@@ -333,27 +334,25 @@ Json evaluate_with(const SolverConfig& c, const FrameEvaluator& evaluate,
 }  // namespace
 
 std::string evaluation_text(const Json& r) {
-  auto num = [](const Json& v, const char* fmtstr) {
-    return v.is_number() ? fmt::format(fmt::runtime(fmtstr), v.get<double>()) : std::string("n/a");
-  };
   std::string s;
   s += fmt::format("split {}: {} shards, {} frames ({} skipped: no visible marker), {:.1f} % markers occluded\n",
                    r.value("split", std::string()), r.value("shards", 0), r.value("frames", 0),
                    r.value("skipped_frames", 0), 100.0 * r.value("occluded_fraction", 0.0));
   s += fmt::format("  JPE {} cm   JOE {} deg   marker error: occluded {} cm, visible {} cm\n",
-                   num(r["jpe_cm"], "{:.2f}"), num(r["joe_deg"], "{:.2f}"), num(r["marker_occluded_cm"], "{:.2f}"),
-                   num(r["marker_visible_cm"], "{:.2f}"));
+                   format_json_number(r["jpe_cm"]), format_json_number(r["joe_deg"]),
+                   format_json_number(r["marker_occluded_cm"]), format_json_number(r["marker_visible_cm"]));
   if (r.contains("buckets")) {
     s += "  sequence buckets (paper):\n";
     for (const auto& b : r["buckets"]["sequence"])
       s += fmt::format("    {:>5}  {:3d} seq {:7d} frames  JPE {:>6} cm  JOE {:>6} deg  occluded markers {:>6} cm\n",
                        b["name"].get<std::string>(), b["sequences"].get<int>(), b["frames"].get<std::int64_t>(),
-                       num(b["jpe_cm"], "{:.2f}"), num(b["joe_deg"], "{:.2f}"), num(b["marker_occluded_cm"], "{:.2f}"));
+                       format_json_number(b["jpe_cm"]), format_json_number(b["joe_deg"]),
+                       format_json_number(b["marker_occluded_cm"]));
     s += "  frame buckets:\n";
     for (const auto& b : r["buckets"]["frame"])
       s += fmt::format("    {:>6}  {:7d} frames  JPE {:>6} cm  JOE {:>6} deg  occluded markers {:>6} cm\n",
-                       b["name"].get<std::string>(), b["frames"].get<std::int64_t>(), num(b["jpe_cm"], "{:.2f}"),
-                       num(b["joe_deg"], "{:.2f}"), num(b["marker_occluded_cm"], "{:.2f}"));
+                       b["name"].get<std::string>(), b["frames"].get<std::int64_t>(), format_json_number(b["jpe_cm"]),
+                       format_json_number(b["joe_deg"]), format_json_number(b["marker_occluded_cm"]));
   }
   return s;
 }
