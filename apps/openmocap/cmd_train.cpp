@@ -72,6 +72,8 @@ Runner register_train(CLI::App& app) {
       ->check(CLI::IsMember({"position", "rotation", "both"}));
   sub->add_flag("--resume", o.resume, "Continue from the checkpoint in --out");
   sub->add_option("--init", init, "Start from the weights of a model folder (architecture from its card)");
+  sub->add_flag("--fresh-rotation", o.fresh_rotation,
+                "With --init: load only the position net; a new rotation net of --rot-depth blocks");
   sub->add_option("--arch", o.arch,
                   "openmocap (the solver), denoiser (Holden 2018 MLP), no-chain or coupled (ablations), "
                   "neighbour-fill (the denoiser MLP on markers completed by the neighbour fill); "

@@ -19,6 +19,7 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
+#include "openmocap/core/json_number.hpp"
 #include "openmocap/core/progress.hpp"
 #include "openmocap/dataset/sampler.hpp"
 #include "openmocap/dataset/shard.hpp"
@@ -60,9 +61,6 @@ const char* kCsvHeader =
     "val_jpe_cm,val_joe_deg,val_marker_occ_cm,val_marker_vis_cm,frames_per_second\n";
 
 std::string csv_num(double v) { return std::isfinite(v) ? fmt::format("{:.5g}", v) : std::string(""); }
-double json_num(const Json& j, const char* key) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
-}
 
 /// lr multiplier: linear warm-up then cosine from 1 to min_ratio over progress p in [0, 1].
 double lr_factor(std::int64_t step, double p, int warmup, double min_ratio) {
@@ -94,14 +92,28 @@ class SolverStrategy : public train::ArchStrategy {
       config_ = SolverConfig::from_json(state->at("architecture"), state_path.string());
     } else if (!o.init.empty()) {
       config_ = read_model_files(o.init).card.config;
+      if (o.fresh_rotation) {
+        config_.rot_depth = o.rot_depth;
+        config_.use_joint_tokens = o.use_joint_tokens;
+      }
     } else {
       config_ = train::fresh_config(o, d);
     }
     config_.validate();
     if (o.stage == "rotation" && !state && o.init.empty())
       throw Error("train: --stage rotation needs a trained position net: --init MODEL_DIR or --resume");
+    if (o.fresh_rotation && (o.init.empty() || o.stage == "position"))
+      throw Error("train: --fresh-rotation needs --init MODEL_DIR and stage rotation or both");
     torch::manual_seed(o.seed);
-    nets_ = o.init.empty() || state ? train::make_nets(config_) : train::load_model(o.init);
+    if (o.init.empty() || state) {
+      nets_ = train::make_nets(config_);
+    } else if (o.fresh_rotation) {
+      nets_ = train::make_nets(config_);
+      const std::string npz = model_weights_path(o.init).string();
+      train::load_module_weights(read_model_files(o.init).weights, "position.", *nets_.position, npz);
+    } else {
+      nets_ = train::load_model(o.init);
+    }
     if (state) {
       torch::serialize::InputArchive a;
       a.load_from((o.out / kCkptPosition).string());
@@ -212,16 +224,17 @@ SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d) {
 }  // namespace train
 
 std::string TrainSummary::text() const {
-  auto v = [](const Json& j, const char* k) {
-    return j.contains(k) && j[k].is_number() ? fmt::format("{:.2f}", j[k].get<double>()) : std::string("n/a");
-  };
   return fmt::format(
       "trained {} steps ({} samples) in {:.1f} min total, {:.0f} frames/s this session{}\n"
       "  val: JPE {} cm, JOE {} deg, marker occluded {} cm, visible {} cm (best JPE {} cm)\n"
       "  model: {}\n",
       steps, samples, seconds / 60.0, frames_per_second, stopped_by_budget ? " (stopped by time budget)" : "",
-      v(val, "jpe_cm"), v(val, "joe_deg"), v(val, "marker_occluded_cm"), v(val, "marker_visible_cm"),
-      v(best_val, "jpe_cm"), model_dir.string());
+      // val / best_val need not be objects (contains() is false then): a missing metric prints n/a.
+      format_json_number(val.contains("jpe_cm") ? val["jpe_cm"] : Json()),
+      format_json_number(val.contains("joe_deg") ? val["joe_deg"] : Json()),
+      format_json_number(val.contains("marker_occluded_cm") ? val["marker_occluded_cm"] : Json()),
+      format_json_number(val.contains("marker_visible_cm") ? val["marker_visible_cm"] : Json()),
+      format_json_number(best_val.contains("jpe_cm") ? best_val["jpe_cm"] : Json()), model_dir.string());
 }
 
 TrainSummary run_training(const TrainOptions& o) {
@@ -681,16 +694,17 @@ TrainSummary run_training(const TrainOptions& o) {
     const double fps = session_train_s > 0 ? session_samples / session_train_s : 0.0;
     csv << step << ',' << epoch << ',' << csv_num(lr_now) << ',' << samples << ',' << csv_num(seconds);
     for (int k = 0; k < 6; ++k) csv << ',' << csv_num(sums[k] / n_steps);
-    csv << ',' << csv_num(json_num(last_val, "jpe_cm")) << ',' << csv_num(json_num(last_val, "joe_deg")) << ','
-        << csv_num(json_num(last_val, "marker_occluded_cm")) << ',' << csv_num(json_num(last_val, "marker_visible_cm"))
-        << ',' << csv_num(fps) << '\n';
+    csv << ',' << csv_num(json_number_or_nan(last_val, "jpe_cm")) << ','
+        << csv_num(json_number_or_nan(last_val, "joe_deg")) << ','
+        << csv_num(json_number_or_nan(last_val, "marker_occluded_cm")) << ','
+        << csv_num(json_number_or_nan(last_val, "marker_visible_cm")) << ',' << csv_num(fps) << '\n';
     csv.flush();
     say(fmt::format("{}epoch {} step {} lr {:.2e} loss {:.3f} (m_occ {:.2f} m_shift {:.2f} m_vis {:.2f} j {:.2f} "
                     "rot {:.2f}) val JPE {} JOE {} occ {} | {:.1f} min, {:.0f} frames/s\n",
                     bar ? "\n" : "", epoch, step, lr_now, sums[0] / n_steps, sums[1] / n_steps, sums[2] / n_steps,
                     sums[3] / n_steps, sums[4] / n_steps, sums[5] / n_steps,
-                    csv_num(json_num(last_val, "jpe_cm")), csv_num(json_num(last_val, "joe_deg")),
-                    csv_num(json_num(last_val, "marker_occluded_cm")), seconds / 60.0, fps));
+                    csv_num(json_number_or_nan(last_val, "jpe_cm")), csv_num(json_number_or_nan(last_val, "joe_deg")),
+                    csv_num(json_number_or_nan(last_val, "marker_occluded_cm")), seconds / 60.0, fps));
     if (arch->resumable()) {
       // Checkpoint (atomic files) and state.
       arch->save_checkpoint(o.out);

@@ -89,6 +89,25 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   const NpzArchive w0 = read_npz(a / "model" / "model.npz"), w1 = read_npz(rot.out / "model" / "model.npz");
   EXPECT_EQ(w0.at("position.joint_head.weight").data, w1.at("position.joint_head.weight").data);
   EXPECT_NE(w0.at("rotation.head.weight").data, w1.at("rotation.head.weight").data);
+
+  // A fresh, deeper rotation net on the same frozen position net.
+  TrainOptions fresh = tiny_options(test::temp_dir("trainer_fresh_rot"));
+  fresh.stage = "rotation";
+  fresh.epochs = 1;
+  fresh.fresh_rotation = true;
+  fresh.rot_depth = 2;
+  EXPECT_THROW(run_training(fresh), Error);  // needs --init
+  fresh.init = a / "model";
+  run_training(fresh);
+  const SolverModel mf = SolverModel::load(fresh.out / "model");
+  EXPECT_EQ(mf.config().rot_depth, 2);
+  EXPECT_EQ(m.config().rot_depth, 1);
+  const NpzArchive w2 = read_npz(fresh.out / "model" / "model.npz");
+  EXPECT_EQ(w0.at("position.joint_head.weight").data, w2.at("position.joint_head.weight").data);
+  EXPECT_TRUE(w2.count("rotation.blocks.1.qkv.weight"));
+  EXPECT_FALSE(w0.count("rotation.blocks.1.qkv.weight"));
+  fresh.stage = "position";
+  EXPECT_THROW(run_training(fresh), Error);  // nothing to make fresh
 }
 
 TEST(Trainer, BadOptions) {
@@ -131,8 +150,11 @@ TEST(TakeSolve, TakeFromSequenceMissingAndForeignLayouts) {
   EXPECT_EQ(t.frames, 2);
   EXPECT_EQ(t.visible, (std::vector<std::uint8_t>{1, 1, 0, 0, 1, 0, 0, 1}));
   EXPECT_EQ(t.labels.missing, (std::vector<std::string>{"C"}));
-  for (size_t i = 0; i < t.visible.size(); ++i)
-    if (t.visible[i]) EXPECT_TRUE(t.positions[i].allFinite());
+  for (size_t i = 0; i < t.visible.size(); ++i) {
+    if (t.visible[i]) {
+      EXPECT_TRUE(t.positions[i].allFinite());
+    }
+  }
   // Too few of the model's markers: an error listing missing and extra labels.
   seq.labels = {"S:P", "S:Q", "S:A", "S:R"};
   try {

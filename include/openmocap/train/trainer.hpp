@@ -41,6 +41,10 @@ struct TrainOptions {
   /// Start from these weights (a model folder; e.g. the rotation stage from
   /// a position-stage model, or fine-tuning models/default).
   std::filesystem::path init;
+  /// With `init`: a fresh rotation net of `rot_depth` blocks (and
+  /// `use_joint_tokens`) instead of the init's, the position net still
+  /// loaded; e.g. a deeper rotation net on a trained, frozen position net.
+  bool fresh_rotation = false;
 
   /// openmocap (the solver) | denoiser | no-chain | coupled |
   /// neighbour-fill: the learned baselines and ablations
