@@ -102,7 +102,7 @@ const SolverModel* shipped_model() {
   return m.get();
 }
 
-void BM_ShippedModel(benchmark::State& state) {
+void run_shipped(benchmark::State& state, const SolveOptions& options) {
   const SolverModel* m = shipped_model();
   if (!m) {
     state.SkipWithError("no shipped model (models/default)");
@@ -115,14 +115,24 @@ void BM_ShippedModel(benchmark::State& state) {
   SolverModel::Output one;
   for (auto _ : state) {
     if (B == 1)
-      m->solve(in.markers.data(), in.visible.data(), one, ws);
+      m->solve(in.markers.data(), in.visible.data(), one, ws, options);
     else
-      m->solve_batch(in.markers.data(), in.visible.data(), B, out, ws);
+      m->solve_batch(in.markers.data(), in.visible.data(), B, out, ws, options);
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * B);
 }
+void BM_ShippedModel(benchmark::State& state) { run_shipped(state, {}); }
 BENCHMARK(BM_ShippedModel)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// The same with test-time mirror averaging (SolveOptions::mirror_average:
+// two solves a frame).
+void BM_ShippedModelMirrorAverage(benchmark::State& state) {
+  SolveOptions o;
+  o.mirror_average = true;
+  run_shipped(state, o);
+}
+BENCHMARK(BM_ShippedModelMirrorAverage)->Arg(1)->Arg(16)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 #ifdef OPENMOCAP_HAVE_TORCH
 // libtorch forward of the same architecture (fresh weights), the whole

@@ -33,6 +33,8 @@ Runner register_eval(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   sub->add_flag("--write-card", write_card, "Store the result (without per_shard) under metrics.<split> in model.json");
   sub->add_flag("!--no-progress", o.progress, "No progress bar");
+  sub->add_flag("--mirror-average", o.mirror_average,
+                "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
   return [] {
     const std::filesystem::path dir = model.empty() ? default_model_dir() : std::filesystem::path(model);
     if (!std::filesystem::exists(model_card_path(dir)))

@@ -51,6 +51,9 @@ Runner register_solve(CLI::App& app) {
   sub->add_option("--min-matched", min_matched, "Fraction of the model's markers the take must have")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--batch", batch, "Frames per network batch")->check(CLI::PositiveNumber);
+  static bool mirror_average = false;
+  sub->add_flag("--mirror-average", mirror_average,
+                "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
   sub->add_option("--mesh", mesh,
                   "Skinned body mesh in the glTF/glb and the JSON (for `openmocap view`): none (default), procedural, "
                   "makehuman")
@@ -65,7 +68,11 @@ Runner register_solve(CLI::App& app) {
     // The body first: missing MakeHuman assets fail before any solving.
     const std::shared_ptr<const BodyInstance> body = mesh_body(mesh, makehuman_dir, "solve");
     const SolverModel m = SolverModel::load(dir);
+    if (mirror_average && !m.can_mirror())
+      throw Error::in_file(model_card_path(dir).string(),
+                           "solve: --mirror-average needs a model whose layout and skeleton have a left/right map");
     TakeRunOptions o;
+    o.solve.mirror_average = mirror_average;
     o.gltf.body = body;
     o.input = input;
     o.read.min_matched_fraction = min_matched;

@@ -9,6 +9,7 @@
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/rotation.hpp"
+#include "openmocap/markers/marker_layout.hpp"
 #include "openmocap/solver/alignment.hpp"
 
 namespace omc {
@@ -108,12 +109,49 @@ SolverModel SolverModel::load(const std::filesystem::path& dir) {
   }
 }
 
+namespace {
+
+/// Left/right maps of the model's markers (its layout's `mirror` entries) and
+/// joints (mirror_joint_name); both empty unless every marker and joint has a
+/// counterpart, the maps are involutions, and the layout is a known one.
+void left_right_maps(const SolverConfig& c, std::vector<int>& markers, std::vector<int>& joints) {
+  markers.clear();
+  joints.clear();
+  const int K = c.num_markers(), J = c.num_joints();
+  std::vector<int> mk(static_cast<size_t>(K)), mj(static_cast<size_t>(J));
+  try {
+    const MarkerLayout layout = MarkerLayout::builtin(c.layout);
+    if (layout.names() != c.marker_names) return;
+    for (int k = 0; k < K; ++k) mk[k] = layout.mirror_index(k);
+  } catch (const Error&) {
+    return;  // a layout we do not ship (tests, custom files): no mirror map
+  }
+  for (int j = 0; j < J; ++j) {
+    auto it = std::find(c.joint_names.begin(), c.joint_names.end(), mirror_joint_name(c.joint_names[j]));
+    if (it == c.joint_names.end()) return;
+    mj[j] = static_cast<int>(it - c.joint_names.begin());
+  }
+  for (int k = 0; k < K; ++k)
+    if (mk[k] < 0 || mk[k] >= K || mk[mk[k]] != k) return;
+  for (int j = 0; j < J; ++j)
+    if (mj[mj[j]] != j) return;
+  markers = std::move(mk);
+  joints = std::move(mj);
+}
+
+Vec3 mirror_point_x(const Vec3& p) { return Vec3(-p.x(), p.y(), p.z()); }
+
+}  // namespace
+
+Quat mirror_rotation_x(const Quat& q) { return Quat(q.w(), q.x(), -q.y(), -q.z()); }
+
 SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w) {
   card.config.validate();
   SolverModel m;
   m.card_ = card;
   const auto& c = card.config;
   m.reference_ = c.reference_markers();
+  left_right_maps(c, m.mirror_marker_, m.mirror_joint_);
   const int W = c.width, K = c.num_markers(), J = c.num_joints(), Hd = c.mlp_ratio * c.width;
   auto& p = m.pos_;
   p.embed_in = load_linear(w, "position.embed_in", 3, W);
@@ -264,6 +302,40 @@ void SolverModel::solve_batch(const Vec3f* markers, const std::uint8_t* visible,
 
 void SolverModel::solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames,
                              Output* out, Workspace& ws, const SolveOptions& options) const {
+  if (!options.mirror_average) return solve_frames(markers, visible, frames, out, ws, options);
+  if (!can_mirror())
+    throw Error("solve: mirror averaging needs a model whose layout and skeleton have a complete left/right map; "
+                "layout '" + card_.config.layout + "' of this model has none");
+  const int K = num_markers(), J = num_joints();
+  const size_t nK = static_cast<size_t>(frames) * K;
+  ws.mirror_markers.resize(nK);
+  ws.mirror_visible.resize(nK);
+  for (int f = 0; f < frames; ++f)
+    for (int k = 0; k < K; ++k) {
+      const size_t src = static_cast<size_t>(f) * K + mirror_marker_[k], dst = static_cast<size_t>(f) * K + k;
+      ws.mirror_markers[dst] = Vec3f(-markers[src].x(), markers[src].y(), markers[src].z());
+      ws.mirror_visible[dst] = visible[src];
+    }
+  solve_frames(markers, visible, frames, out, ws, options);
+  ws.mirror_out.resize(static_cast<size_t>(frames));
+  solve_frames(ws.mirror_markers.data(), ws.mirror_visible.data(), frames, ws.mirror_out.data(), ws, options);
+  for (int f = 0; f < frames; ++f) {
+    Output& o = out[f];
+    const Output& m = ws.mirror_out[f];
+    if (!o.valid || !m.valid) continue;  // the same usable markers: both or neither
+    for (int j = 0; j < J; ++j) {
+      o.joints[j] = 0.5 * (o.joints[j] + mirror_point_x(m.joints[mirror_joint_[j]]));
+      Quat b = mirror_rotation_x(m.joint_rotations[mirror_joint_[j]]);
+      if (o.joint_rotations[j].dot(b) < 0) b.coeffs() = -b.coeffs();
+      o.joint_rotations[j].coeffs() += b.coeffs();
+      o.joint_rotations[j].normalize();
+    }
+    for (int k = 0; k < K; ++k) o.markers[k] = 0.5 * (o.markers[k] + mirror_point_x(m.markers[mirror_marker_[k]]));
+  }
+}
+
+void SolverModel::solve_frames(const Vec3f* markers, const std::uint8_t* visible, int frames,
+                               Output* out, Workspace& ws, const SolveOptions& options) const {
   const auto& c = card_.config;
   const int K = c.num_markers(), J = c.num_joints();
   const size_t nK = static_cast<size_t>(frames) * K, nJ = static_cast<size_t>(frames) * J;

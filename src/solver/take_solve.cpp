@@ -219,7 +219,7 @@ Take read_take(const fs::path& path, const SolverConfig& c, const TakeReadOption
   return t;
 }
 
-TakeSolution solve_take(const SolverModel& model, const Take& take, int batch) {
+TakeSolution solve_take(const SolverModel& model, const Take& take, int batch, const SolveOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   const int K = model.num_markers(), J = model.num_joints();
   if (take.markers != K) throw Error("solve: take has " + std::to_string(take.markers) + " markers, model " + std::to_string(K));
@@ -228,6 +228,7 @@ TakeSolution solve_take(const SolverModel& model, const Take& take, int batch) {
   s.markers = K;
   s.joints = J;
   s.fps = take.fps;
+  s.mirror_average = options.mirror_average;
   s.joint_positions.resize(static_cast<size_t>(s.frames) * J);
   s.joint_rotations.resize(static_cast<size_t>(s.frames) * J);
   s.marker_positions.resize(static_cast<size_t>(s.frames) * K);
@@ -239,7 +240,7 @@ TakeSolution solve_take(const SolverModel& model, const Take& take, int batch) {
   for (int f0 = 0; f0 < s.frames; f0 += batch) {
     const int n = std::min(batch, s.frames - f0);
     const size_t off = static_cast<size_t>(f0) * K;
-    model.solve_batch(take.positions.data() + off, take.visible.data() + off, n, out, ws);
+    model.solve_batch(take.positions.data() + off, take.visible.data() + off, n, out, ws, options);
     for (int i = 0; i < n; ++i) {
       const int f = f0 + i;
       const auto& o = out[i];
@@ -387,7 +388,8 @@ Json solution_json(const SolverModel& model, const Take& take, const TakeSolutio
   j["version"] = 1;
   j["source"] = take.source;
   j["input_format"] = take.format;
-  j["model"] = Json{{"layout", c.layout}, {"width", c.width}, {"depth", c.depth}, {"rot_depth", c.rot_depth}};
+  j["model"] = Json{{"layout", c.layout}, {"width", c.width}, {"depth", c.depth}, {"rot_depth", c.rot_depth},
+                    {"mirror_average", s.mirror_average}};
   j["fps"] = s.fps;
   j["frames"] = s.frames;
   j["joint_names"] = c.joint_names;

@@ -58,7 +58,7 @@ TakeRunResult run_take(const SolverModel& model, const TakeRunOptions& o) {
   for (const auto& w : r.frame.warnings) r.notes.push_back(w);
   slice_take(t, o.first, o.frames);
 
-  r.solution = solve_take(model, t, o.batch);
+  r.solution = solve_take(model, t, o.batch, o.solve);
   const TakeSolution& s = r.solution;
   if (s.invalid_frames > 0)
     r.notes.push_back(fmt::format("{} frames with no usable marker: the BVH repeats the previous solved frame; flagged "

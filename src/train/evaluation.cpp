@@ -180,10 +180,12 @@ Json evaluate_with(const SolverConfig& c, const FrameEvaluator& evaluate,
                    const std::vector<std::filesystem::path>& data, const EvalOptions& options);
 
 /// The Eigen solver as a BatchSolver (one workspace per call site).
-BatchSolver model_solver(const SolverModel& model) {
+BatchSolver model_solver(const SolverModel& model, bool mirror_average = false) {
   auto ws = std::make_shared<SolverModel::Workspace>();
-  return [&model, ws](const Vec3f* m, const std::uint8_t* v, int n, std::vector<SolverModel::Output>& out) {
-    model.solve_batch(m, v, n, out, *ws);
+  SolveOptions o;
+  o.mirror_average = mirror_average;
+  return [&model, ws, o](const Vec3f* m, const std::uint8_t* v, int n, std::vector<SolverModel::Output>& out) {
+    model.solve_batch(m, v, n, out, *ws, o);
   };
 }
 
@@ -209,7 +211,12 @@ std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, con
 
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options) {
-  return evaluate_datasets(model.config(), model_solver(model), data, options);
+  if (options.mirror_average && !model.can_mirror())
+    throw Error("eval: --mirror-average needs a model whose layout '" + model.config().layout +
+                "' and skeleton have a complete left/right map");
+  Json r = evaluate_datasets(model.config(), model_solver(model, options.mirror_average), data, options);
+  r["mirror_average"] = options.mirror_average;
+  return r;
 }
 
 Json evaluate_datasets(const SolverConfig& c, const BatchSolver& solver, const std::vector<std::filesystem::path>& data,

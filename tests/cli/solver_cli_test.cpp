@@ -94,6 +94,16 @@ TEST(CliSolver, EvalJsonKeysAndBuckets) {
   int seqs = 0;
   for (const auto& b : j["buckets"]["sequence"]) seqs += b["sequences"].get<int>();
   EXPECT_EQ(seqs, 1);
+  EXPECT_EQ(j["mirror_average"], false);
+  // Test-time mirror averaging: recorded, and a different (averaged) solution.
+  const fs::path out_mirror = f.root / "eval_mirror.json";
+  r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) + " --json " +
+                        quote(out_mirror) + " --no-progress --mirror-average");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json jm = json::parse(read_file(out_mirror));
+  EXPECT_EQ(jm["mirror_average"], true);
+  EXPECT_EQ(jm["frames"], 30);
+  EXPECT_NE(jm["jpe_cm"].get<double>(), j["jpe_cm"].get<double>());
   // Another split; a missing model is an error.
   r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) +
                         " --split val --json - --no-progress");
@@ -118,6 +128,13 @@ TEST(CliSolver, SolveShardToBvhAndData) {
   EXPECT_EQ(j["joints"][0].size(), 31u);
   EXPECT_EQ(j["markers"][0].size(), 41u);
   EXPECT_TRUE(j.contains("metrics"));
+  EXPECT_EQ(j["model"]["mirror_average"], false);
+  r = test::run_command(cli() + " solve " + quote(shard) + " --model " + quote(f.model) + " --out " +
+                        quote(f.root / "solve" / "m.bvh") + " --mirror-average");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json jm = json::parse(read_file(f.root / "solve" / "m.json"));
+  EXPECT_EQ(jm["model"]["mirror_average"], true);
+  EXPECT_NE(jm["joints"][0][0], j["joints"][0][0]);
   // npz data instead of JSON.
   r = test::run_command(cli() + " solve " + quote(shard) + " --model " + quote(f.model) + " --out " +
                         quote(f.root / "solve" / "b.bvh") + " --data-out " + quote(f.root / "solve" / "b.npz"));

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -284,6 +285,95 @@ TEST(SolverModel, RotationsAreProperAndLocalRotationsComposeBack) {
     w = w * local[j];
     EXPECT_LT(w.angularDistance(o.joint_rotations[j]), 1e-6);
   }
+}
+
+TEST(SolverModel, MirrorRotationIsTheReflectionConjugate) {
+  Mat3 S = Mat3::Identity();
+  S(0, 0) = -1;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  for (int i = 0; i < 20; ++i) {
+    const Quat q = Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
+    const Mat3 expect = S * q.toRotationMatrix() * S;
+    EXPECT_LT((mirror_rotation_x(q).toRotationMatrix() - expect).norm(), 1e-12);
+  }
+}
+
+TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
+  const SolverModel model = SolverModel::load(test::source_dir() / "models" / "default");
+  ASSERT_TRUE(model.can_mirror());
+  const auto& c = model.config();
+  const int K = c.num_markers(), J = c.num_joints(), n = 4;
+  const MarkerLayout layout = MarkerLayout::builtin(c.layout);
+  std::vector<int> mj(J);
+  for (int j = 0; j < J; ++j)
+    mj[j] = static_cast<int>(std::find(c.joint_names.begin(), c.joint_names.end(),
+                                       mirror_joint_name(c.joint_names[j])) - c.joint_names.begin());
+  // T-pose markers with noise, some hidden; frame 3 has nothing visible.
+  std::mt19937 rng(8);
+  std::normal_distribution<double> g(0, 0.02);
+  std::bernoulli_distribution occ(0.2);
+  std::vector<Vec3f> x(n * K), px(n * K);
+  std::vector<std::uint8_t> v(n * K), pv(n * K);
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < K; ++k) {
+      const Vec3 p = c.rest_markers[k] + Vec3(g(rng) + 0.3 * f, g(rng), g(rng) + 1.0);
+      x[f * K + k] = p.cast<float>();
+      v[f * K + k] = f == 3 ? 0 : (occ(rng) ? 0 : 1);
+    }
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < K; ++k) {
+      const Vec3f& s = x[f * K + layout.mirror_index(k)];
+      px[f * K + k] = Vec3f(-s.x(), s.y(), s.z());
+      pv[f * K + k] = v[f * K + layout.mirror_index(k)];
+    }
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> plain, mirrored, avg, avg_of_mirror;
+  model.solve_batch(x.data(), v.data(), n, plain, ws);
+  model.solve_batch(px.data(), pv.data(), n, mirrored, ws);
+  SolveOptions o;
+  o.mirror_average = true;
+  model.solve_batch(x.data(), v.data(), n, avg, ws, o);
+  model.solve_batch(px.data(), pv.data(), n, avg_of_mirror, ws, o);
+  auto unmirror = [](const Vec3& p) { return Vec3(-p.x(), p.y(), p.z()); };
+  for (int f = 0; f < 3; ++f) {
+    ASSERT_TRUE(avg[f].valid);
+    double moved = 0;
+    for (int j = 0; j < J; ++j) {
+      const Vec3 expect = 0.5 * (plain[f].joints[j] + unmirror(mirrored[f].joints[mj[j]]));
+      EXPECT_LT((avg[f].joints[j] - expect).norm(), 1e-9) << "frame " << f << " joint " << j;
+      moved += (avg[f].joints[j] - plain[f].joints[j]).norm();
+      // The average lies between the two rotations.
+      const Quat a = plain[f].joint_rotations[j], b = mirror_rotation_x(mirrored[f].joint_rotations[mj[j]]);
+      EXPECT_NEAR(avg[f].joint_rotations[j].angularDistance(a) + avg[f].joint_rotations[j].angularDistance(b),
+                  a.angularDistance(b), 1e-6);
+      // Mirroring the input mirrors the averaged solution.
+      EXPECT_LT((avg_of_mirror[f].joints[mj[j]] - unmirror(avg[f].joints[j])).norm(), 1e-5);
+      EXPECT_LT(avg_of_mirror[f].joint_rotations[mj[j]].angularDistance(mirror_rotation_x(avg[f].joint_rotations[j])),
+                1e-4);
+    }
+    EXPECT_GT(moved, 1e-4);  // the two solutions differ, so averaging did something
+    for (int k = 0; k < K; ++k) {
+      const Vec3 expect = 0.5 * (plain[f].markers[k] + unmirror(mirrored[f].markers[layout.mirror_index(k)]));
+      EXPECT_LT((avg[f].markers[k] - expect).norm(), 1e-9);
+    }
+  }
+  EXPECT_FALSE(avg[3].valid);
+  for (const auto& p : avg[3].joints) EXPECT_TRUE(p.isZero());
+}
+
+TEST(SolverModel, MirrorAverageWithoutALeftRightMapIsAnError) {
+  ModelCard card;
+  card.config = tiny_config();
+  auto model = SolverModel::from_weights(card, random_solver_weights(card.config));
+  EXPECT_FALSE(model.can_mirror());
+  auto fr = random_frames(2, 10, 1);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> out;
+  SolveOptions o;
+  o.mirror_average = true;
+  EXPECT_THROW(model.solve_batch(fr.markers.data(), fr.visible.data(), 2, out, ws, o), Error);
+  EXPECT_NO_THROW(model.solve_batch(fr.markers.data(), fr.visible.data(), 2, out, ws));
 }
 
 }  // namespace

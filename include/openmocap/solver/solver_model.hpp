@@ -56,7 +56,19 @@ struct SolveOptions {
   /// Frames with fewer usable (visible and finite) markers are not solved
   /// and come back with valid = false.
   int min_visible = 1;
+  /// Test-time mirror averaging: also solve the frame's left/right mirror
+  /// image (x -> -x, each marker's data given to its mirror counterpart; the
+  /// nets are trained on mirrored samples too), un-mirror that solution and
+  /// average the two (joints, markers, rotations). About twice the cost of a
+  /// plain solve; for the shipped model on the test split JOE 14.23 -> 13.53
+  /// deg, JPE 2.11 -> 2.07 cm (docs/RESULTS.md). Needs a model whose layout
+  /// and skeleton have a complete left/right map (SolverModel::can_mirror).
+  bool mirror_average = false;
 };
+
+/// The rotation S R S for the mirror S = diag(-1, 1, 1) (x -> -x): how a
+/// world rotation of a mirrored pose maps back (w, x, y, z) -> (w, x, -y, -z).
+Quat mirror_rotation_x(const Quat& q);
 
 class SolverModel {
  public:
@@ -71,18 +83,6 @@ class SolverModel {
   int num_markers() const { return card_.config.num_markers(); }
   int num_joints() const { return card_.config.num_joints(); }
 
-  /// Per-thread buffers.
-  struct Workspace {
-    solver_detail::RowMatF X, H, QKV, A, M, S, E, P;
-    Eigen::VectorXf rowtmp;
-    std::vector<double> scratch;
-    std::vector<Vec3> pred_world, centres;
-    std::vector<RigidTransform> align;
-    std::vector<float> centred, pos_markers, pos_joints, al_markers, al_joints, six;
-    std::vector<std::uint8_t> vis;
-    std::vector<int> frame_index;
-  };
-
   struct Output {
     std::vector<Vec3> joints;           ///< J world joint positions
     std::vector<Quat> joint_rotations;  ///< J world rotations (joint frame to world)
@@ -94,6 +94,21 @@ class SolverModel {
     /// markers are 0, rotations identity, and nothing was run.
     bool valid = false;
   };
+  /// Per-thread buffers.
+  struct Workspace {
+    solver_detail::RowMatF X, H, QKV, A, M, S, E, P;
+    Eigen::VectorXf rowtmp;
+    std::vector<double> scratch;
+    std::vector<Vec3> pred_world, centres;
+    std::vector<RigidTransform> align;
+    std::vector<float> centred, pos_markers, pos_joints, al_markers, al_joints, six;
+    std::vector<std::uint8_t> vis;
+    std::vector<int> frame_index;
+    // SolveOptions::mirror_average: the mirrored frames and their solutions.
+    std::vector<Vec3f> mirror_markers;
+    std::vector<std::uint8_t> mirror_visible;
+    std::vector<Output> mirror_out;
+  };
 
   /// One frame: K markers (world, metres) and K visibility flags (0/1). A
   /// marker that is non-finite is treated as missing.
@@ -104,6 +119,10 @@ class SolverModel {
   void solve_batch(const Vec3f* markers, const std::uint8_t* visible, int frames,
                    std::vector<Output>& out, Workspace& ws, const SolveOptions& options = {}) const;
 
+  /// True when every marker and joint has a left/right counterpart (the
+  /// layout's mirror map and the CMU joint names): SolveOptions::mirror_average
+  /// is available. Otherwise solving with it throws omc::Error.
+  bool can_mirror() const { return !mirror_marker_.empty(); }
   /// Local rotations from an Output's world rotations, given the parents.
   void local_rotations(const Output& out, std::vector<Quat>& local) const;
 
@@ -119,6 +138,8 @@ class SolverModel {
  private:
   void solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
                   Workspace& ws, const SolveOptions& options) const;
+  void solve_frames(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
+                    Workspace& ws, const SolveOptions& options) const;
   void encode(int n, int T, const std::vector<solver_detail::Block>& blocks,
               const solver_detail::LayerNorm& norm, Workspace& ws) const;
 
@@ -126,6 +147,7 @@ class SolverModel {
   std::vector<Vec3> reference_;
   solver_detail::PositionWeights pos_;
   solver_detail::RotationWeights rot_;
+  std::vector<int> mirror_marker_, mirror_joint_;  ///< empty: no complete left/right map
 };
 
 }  // namespace omc

@@ -82,10 +82,12 @@ struct TakeSolution {
   std::vector<int> num_visible;       ///< frames: usable input markers
   int invalid_frames = 0;
   double seconds = 0;                 ///< solve time
+  bool mirror_average = false;        ///< solved with SolveOptions::mirror_average
 };
 
-/// Every frame, in batches of `batch` (SolverModel::solve_batch).
-TakeSolution solve_take(const SolverModel& model, const Take& take, int batch = 256);
+/// Every frame, in batches of `batch` (SolverModel::solve_batch with `options`).
+TakeSolution solve_take(const SolverModel& model, const Take& take, int batch = 256,
+                        const SolveOptions& options = {});
 
 /// The model's rest joints (model card extra.rest_joints, J x 3). Throws
 /// omc::Error when the card has none.

@@ -26,6 +26,7 @@ struct TakeRunOptions {
   int first = 0;                  ///< first frame solved (0-based)
   int frames = -1;                ///< frames solved (-1: to the end)
   int batch = 256;
+  SolveOptions solve;             ///< e.g. mirror_average (--mirror-average)
   BvhExportOptions bvh;
   GltfExportOptions gltf;
   QaOptions qa;

@@ -72,6 +72,10 @@ struct EvalOptions {
   int max_frames_per_shard = 0;   ///< 0: every frame; else evenly spaced frames
   int batch = 256;
   bool progress = true;
+  /// The solver model's SolveOptions::mirror_average (test-time mirror
+  /// averaging); recorded as "mirror_average" in the result. Solver models
+  /// only (a baseline's evaluation refuses it).
+  bool mirror_average = false;
 };
 
 /// Every shard of the split in every folder. JSON keys: jpe_cm, joe_deg,
