@@ -35,6 +35,19 @@
 namespace omc::cli {
 namespace {
 
+/// Minutes of training behind a model: its card's own run plus the runs of
+/// the models it was initialised from (extra.init, nested), so a fine-tuned
+/// model does not look like a short one.
+double total_training_minutes(const ModelCard& card) {
+  double s = card.training_time_s;
+  const Json* init = card.extra.is_object() && card.extra.contains("init") ? &card.extra["init"] : nullptr;
+  for (int depth = 0; init && init->is_object() && depth < 64; ++depth) {
+    s += init->value("training_time_s", 0.0);
+    init = init->contains("init") ? &(*init)["init"] : nullptr;
+  }
+  return s / 60.0;
+}
+
 struct DemoOptions {
   std::string body = "procedural";  ///< procedural | makehuman
   std::string motion;               ///< empty = assets/motions/walk.bvh
@@ -165,9 +178,9 @@ int run_demo(const DemoOptions& o) {
   Json data = solution_json(solver, take, s);
   save_json(out / "solved.json", data);
   const Json met = data.value("metrics", Json::object());
-  fmt::print("  solver      {} (width {}, {} + {} blocks; trained {:.0f} min) at {:.0f} frames/s\n",
+  fmt::print("  solver      {} (width {}, {} + {} blocks; trained {:.0f} min in all) at {:.0f} frames/s\n",
              model_dir.string(), solver.config().width, solver.config().depth, solver.config().rot_depth,
-             solver.card().training_time_s / 60.0, s.seconds > 0 ? F / s.seconds : 0.0);
+             total_training_minutes(solver.card()), s.seconds > 0 ? F / s.seconds : 0.0);
   fmt::print("  accuracy    JPE {} cm, JOE {} deg; markers: occluded {} cm, visible {} cm ({} frames unsolved)\n",
              format_json_number(met.value("jpe_cm", Json())), format_json_number(met.value("joe_deg", Json())),
              format_json_number(met.value("marker_occluded_cm", Json())),

@@ -385,7 +385,22 @@ TrainSummary run_training(const TrainOptions& o) {
     throw Error("train: the data's markers or joints differ from the model being trained/resumed");
   // Mean rest joints of the training bodies (the BVH skeleton of `solve`).
   Json rest_joints = Json::array();
-  Json init_extra = o.init.empty() ? Json::object() : load_json(model_card_path(o.init)).value("extra", Json::object());
+  const Json init_card = o.init.empty() ? Json::object() : load_json(model_card_path(o.init));
+  Json init_extra = init_card.value("extra", Json::object());
+  // Where the weights came from (the card's own training_time_s counts this
+  // run only): the init model's command, time and steps, and its own init.
+  Json lineage = Json();
+  if (resuming && state.contains("init")) {
+    lineage = state["init"];
+  } else if (!o.init.empty()) {
+    lineage = Json{{"model", o.init.string()},
+                   {"command", init_card.value("command", std::string())},
+                   {"training_time_s", init_card.value("training_time_s", 0.0)},
+                   {"steps", init_extra.value("steps", 0)},
+                   {"stage", init_extra.value("stage", std::string())},
+                   {"fresh_rotation", o.fresh_rotation}};
+    if (init_extra.contains("init")) lineage["init"] = init_extra["init"];
+  }
   if (resuming && state.contains("rest_joints")) {
     rest_joints = state["rest_joints"];
   } else if (init_extra.is_object() && init_extra.contains("rest_joints")) {
@@ -513,6 +528,7 @@ TrainSummary run_training(const TrainOptions& o) {
                            {"torch_threads", torch::get_num_threads()},
                            {"rest_joints", rest_joints}});
     if (!o.shard_transform_info.is_null()) card.extra["shard_transform"] = o.shard_transform_info;
+    if (!lineage.is_null()) card.extra["init"] = lineage;
     return card;
   };
 
@@ -720,6 +736,7 @@ TrainSummary run_training(const TrainOptions& o) {
                    {"architecture", config.to_json()},
                    {"rest_joints", rest_joints},
                    {"command", o.command}};
+      if (!lineage.is_null()) state["init"] = lineage;
       save_json(state_path, state);
     }
     arch->save_model(model_dir, make_card(seconds));

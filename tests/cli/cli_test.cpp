@@ -1,6 +1,7 @@
 // End-to-end tests of the openmocap command line.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -139,6 +140,15 @@ TEST(CliDemo, RunsOnBuiltInDefaultsWithoutSharedData) {
   EXPECT_NE(r.output.find("cmu41"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "demo.bvh"));
   EXPECT_TRUE(fs::exists(dir / "markers.npz"));
+  // The training time printed is the shipped model's whole lineage: its own
+  // run plus those of the models it was initialised from (extra.init).
+  const json card = json::parse(read_file(test::source_dir() / "models" / "default" / "model.json"));
+  double seconds = card["training_time_s"].get<double>();
+  for (const json* init = card["extra"].contains("init") ? &card["extra"]["init"] : nullptr; init;
+       init = init->contains("init") ? &(*init)["init"] : nullptr)
+    seconds += (*init)["training_time_s"].get<double>();
+  const std::string trained = "trained " + std::to_string(static_cast<int>(std::lround(seconds / 60.0))) + " min in all";
+  EXPECT_NE(r.output.find(trained), std::string::npos) << trained << "\n" << r.output;
   // The written BVH reads back.
   auto back = info(dir / "demo.bvh", dir / "b.json");
   ASSERT_EQ(back.exit_code, 0) << back.output;

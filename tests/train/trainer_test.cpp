@@ -89,6 +89,13 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   const NpzArchive w0 = read_npz(a / "model" / "model.npz"), w1 = read_npz(rot.out / "model" / "model.npz");
   EXPECT_EQ(w0.at("position.joint_head.weight").data, w1.at("position.joint_head.weight").data);
   EXPECT_NE(w0.at("rotation.head.weight").data, w1.at("rotation.head.weight").data);
+  // The card says where its weights came from.
+  const Json card3 = load_json(rot.out / "model" / "model.json");
+  ASSERT_TRUE(card3["extra"].contains("init")) << card3.dump();
+  EXPECT_EQ(card3["extra"]["init"]["model"], (a / "model").string());
+  EXPECT_EQ(card3["extra"]["init"]["steps"], 9);
+  EXPECT_EQ(card3["extra"]["init"]["stage"], "both");
+  EXPECT_FALSE(load_json(a / "model" / "model.json")["extra"].contains("init"));
 
   // A fresh, deeper rotation net on the same frozen position net.
   TrainOptions fresh = tiny_options(test::temp_dir("trainer_fresh_rot"));

@@ -60,9 +60,9 @@ struct SolveOptions {
   /// image (x -> -x, each marker's data given to its mirror counterpart; the
   /// nets are trained on mirrored samples too), un-mirror that solution and
   /// average the two (joints, markers, rotations). About twice the cost of a
-  /// plain solve; for the shipped model on the test split JOE 14.23 -> 13.53
-  /// deg, JPE 2.11 -> 2.07 cm (docs/RESULTS.md). Needs a model whose layout
-  /// and skeleton have a complete left/right map (SolverModel::can_mirror).
+  /// plain solve, for a lower JOE and JPE (docs/RESULTS.md "Test-time mirror
+  /// averaging"). Needs a model whose layout and skeleton have a complete
+  /// left/right map (SolverModel::can_mirror).
   bool mirror_average = false;
 };
 
