@@ -68,9 +68,6 @@ Runner register_solve(CLI::App& app) {
     // The body first: missing MakeHuman assets fail before any solving.
     const std::shared_ptr<const BodyInstance> body = mesh_body(mesh, makehuman_dir, "solve");
     const SolverModel m = SolverModel::load(dir);
-    if (mirror_average && !m.can_mirror())
-      throw Error::in_file(model_card_path(dir).string(),
-                           "solve: --mirror-average needs a model whose layout and skeleton have a left/right map");
     TakeRunOptions o;
     o.solve.mirror_average = mirror_average;
     o.gltf.body = body;

@@ -304,8 +304,8 @@ void SolverModel::solve_impl(const Vec3f* markers, const std::uint8_t* visible, 
                              Output* out, Workspace& ws, const SolveOptions& options) const {
   if (!options.mirror_average) return solve_frames(markers, visible, frames, out, ws, options);
   if (!can_mirror())
-    throw Error("solve: mirror averaging needs a model whose layout and skeleton have a complete left/right map; "
-                "layout '" + card_.config.layout + "' of this model has none");
+    throw Error("mirror averaging (--mirror-average) needs a model whose layout and skeleton have a complete "
+                "left/right map; layout '" + card_.config.layout + "' of this model has none");
   const int K = num_markers(), J = num_joints();
   const size_t nK = static_cast<size_t>(frames) * K;
   ws.mirror_markers.resize(nK);

@@ -211,9 +211,6 @@ std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, con
 
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options) {
-  if (options.mirror_average && !model.can_mirror())
-    throw Error("eval: --mirror-average needs a model whose layout '" + model.config().layout +
-                "' and skeleton have a complete left/right map");
   Json r = evaluate_datasets(model.config(), model_solver(model, options.mirror_average), data, options);
   r["mirror_average"] = options.mirror_average;
   return r;
