@@ -98,6 +98,9 @@ Runner register_train(CLI::App& app) {
   sub->add_option("--width", o.width, "Token width")->check(CLI::PositiveNumber);
   sub->add_option("--depth", o.depth, "Attention blocks of the position net")->check(CLI::NonNegativeNumber);
   sub->add_option("--rot-depth", o.rot_depth, "Attention blocks of the rotation net")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--rot-relative", o.rotation_relative,
+                "Rotation net tokens also read each marker's vector from its segment's joint and each "
+                "joint's vectors to its parent and children (with --init: needs --fresh-rotation)");
   sub->add_option("--heads", o.heads, "Attention heads")->check(CLI::PositiveNumber);
   sub->add_option("--mlp-ratio", o.mlp_ratio, "Block MLP width / token width")->check(CLI::PositiveNumber);
   sub->add_option("--batch", o.batch, "Frames per step")->check(CLI::PositiveNumber);

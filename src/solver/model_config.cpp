@@ -33,6 +33,30 @@ void SolverConfig::validate() const {
   if (reference_indices.size() < 3) fail("fewer than 3 reference markers");
   for (int i : reference_indices)
     if (i < 0 || i >= K) fail("reference index " + std::to_string(i) + " out of range");
+  if (rotation_relative) {
+    if (static_cast<int>(marker_anchors.size()) != K)
+      fail("rotation_relative needs marker_anchors for the " + std::to_string(K) + " markers, has " +
+           std::to_string(marker_anchors.size()));
+    for (int k = 0; k < K; ++k)
+      if (marker_anchors[k] < 0 || marker_anchors[k] >= J)
+        fail("marker_anchors entry " + std::to_string(marker_anchors[k]) + " of marker " + marker_names[k] +
+             " is not a joint index");
+  }
+}
+
+void SolverConfig::set_relative_rotation_inputs(const MarkerLayout& l) {
+  if (l.names() != marker_names)
+    throw Error("solver config: layout " + l.name() + " does not have the model's markers");
+  marker_anchors.clear();
+  for (const auto& m : l.markers()) {
+    if (m.segments.empty()) throw Error("solver config: marker " + m.name + " of layout " + l.name() + " has no segments");
+    auto it = std::find(joint_names.begin(), joint_names.end(), m.segments.front());
+    if (it == joint_names.end())
+      throw Error("solver config: segment '" + m.segments.front() + "' of marker " + m.name + " (layout " +
+                  l.name() + ") is not a joint of the skeleton");
+    marker_anchors.push_back(static_cast<int>(it - joint_names.begin()));
+  }
+  rotation_relative = true;
 }
 
 void SolverConfig::set_layout(const MarkerLayout& l, const std::vector<Vec3>& rest) {
@@ -56,6 +80,8 @@ Json SolverConfig::to_json() const {
   j["rot_depth"] = rot_depth;
   j["use_joint_tokens"] = use_joint_tokens;
   j["marker_residual"] = marker_residual;
+  j["rotation_relative"] = rotation_relative;
+  if (rotation_relative) j["marker_anchors"] = marker_anchors;
   j["K"] = num_markers();
   j["J"] = num_joints();
   j["layout"] = layout;
@@ -90,6 +116,8 @@ SolverConfig SolverConfig::from_json(const Json& j, const std::string& file) {
   c.rot_depth = json_get<int>(j, "rot_depth", file, ctx);
   c.use_joint_tokens = json_get<bool>(j, "use_joint_tokens", file, ctx);
   c.marker_residual = j.value("marker_residual", true);
+  c.rotation_relative = j.contains("rotation_relative") && json_get<bool>(j, "rotation_relative", file, ctx);
+  if (c.rotation_relative) c.marker_anchors = json_get<std::vector<int>>(j, "marker_anchors", file, ctx);
   c.layout = json_get<std::string>(j, "layout", file, ctx);
   c.marker_names = json_get<std::vector<std::string>>(j, "marker_names", file, ctx);
   c.joint_names = json_get<std::vector<std::string>>(j, "joint_names", file, ctx);

@@ -1,5 +1,7 @@
 #include "openmocap/solver/random_weights.hpp"
 
+#include "openmocap/solver/rotation_features.hpp"
+
 #include <random>
 #include <string>
 #include <vector>
@@ -46,11 +48,12 @@ NpzArchive random_solver_weights(const SolverConfig& c, unsigned seed, float std
   blocks("position", c.depth);
   linear("position.marker_head", W, 3);
   linear("position.joint_head", W, 3);
-  linear("rotation.marker_embed_in", 3, W);
+  const RotationFeatureLayout features = rotation_feature_layout(c);
+  linear("rotation.marker_embed_in", features.marker_dim, W);
   linear("rotation.marker_embed_out", W, W);
   add("rotation.marker_id", {K, W});
   if (c.use_joint_tokens) {
-    linear("rotation.joint_embed_in", 3, W);
+    linear("rotation.joint_embed_in", features.joint_dim, W);
     linear("rotation.joint_embed_out", W, W);
   }
   add("rotation.joint_query", {J, W});

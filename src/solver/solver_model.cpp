@@ -164,11 +164,12 @@ SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w
   p.marker_head = load_linear(w, "position.marker_head", W, 3);
   p.joint_head = load_linear(w, "position.joint_head", W, 3);
   auto& r = m.rot_;
-  r.marker_embed_in = load_linear(w, "rotation.marker_embed_in", 3, W);
+  m.rot_features_ = rotation_feature_layout(c);
+  r.marker_embed_in = load_linear(w, "rotation.marker_embed_in", m.rot_features_.marker_dim, W);
   r.marker_embed_out = load_linear(w, "rotation.marker_embed_out", W, W);
   r.marker_id = load_mat(w, "rotation.marker_id", K, W);
   if (c.use_joint_tokens) {
-    r.joint_embed_in = load_linear(w, "rotation.joint_embed_in", 3, W);
+    r.joint_embed_in = load_linear(w, "rotation.joint_embed_in", m.rot_features_.joint_dim, W);
     r.joint_embed_out = load_linear(w, "rotation.joint_embed_out", W, W);
   }
   r.joint_query = load_mat(w, "rotation.joint_query", J, W);
@@ -256,7 +257,21 @@ void SolverModel::rotation_forward(const float* aligned_markers, const float* al
   const int W = c.width, K = c.num_markers(), J = c.num_joints(), T = K + J;
   const auto& r = rot_;
   ws.X.resize(static_cast<Eigen::Index>(n) * T, W);
-  ws.P = Eigen::Map<const RowMatF>(aligned_markers, static_cast<Eigen::Index>(n) * K, 3);
+  const RotationFeatureLayout& fl = rot_features_;
+  const float* marker_in = aligned_markers;
+  const float* joint_in = aligned_joints;
+  if (fl.relative) {
+    ws.rot_marker_in.resize(static_cast<size_t>(n) * K * fl.marker_dim);
+    ws.rot_joint_in.resize(static_cast<size_t>(n) * J * fl.joint_dim);
+    for (int f = 0; f < n; ++f)
+      rotation_features(fl, aligned_markers + static_cast<size_t>(f) * K * 3,
+                        aligned_joints + static_cast<size_t>(f) * J * 3,
+                        ws.rot_marker_in.data() + static_cast<size_t>(f) * K * fl.marker_dim,
+                        ws.rot_joint_in.data() + static_cast<size_t>(f) * J * fl.joint_dim);
+    marker_in = ws.rot_marker_in.data();
+    joint_in = ws.rot_joint_in.data();
+  }
+  ws.P = Eigen::Map<const RowMatF>(marker_in, static_cast<Eigen::Index>(n) * K, fl.marker_dim);
   linear(ws.P, r.marker_embed_in, ws.M);
   gelu_tanh(ws.M);
   linear(ws.M, r.marker_embed_out, ws.E);
@@ -264,7 +279,7 @@ void SolverModel::rotation_forward(const float* aligned_markers, const float* al
     ws.X.block(static_cast<Eigen::Index>(f) * T, 0, K, W) =
         ws.E.block(static_cast<Eigen::Index>(f) * K, 0, K, W) + r.marker_id;
   if (c.use_joint_tokens) {
-    ws.P = Eigen::Map<const RowMatF>(aligned_joints, static_cast<Eigen::Index>(n) * J, 3);
+    ws.P = Eigen::Map<const RowMatF>(joint_in, static_cast<Eigen::Index>(n) * J, fl.joint_dim);
     linear(ws.P, r.joint_embed_in, ws.M);
     gelu_tanh(ws.M);
     linear(ws.M, r.joint_embed_out, ws.E);

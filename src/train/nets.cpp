@@ -119,11 +119,20 @@ PositionNetImpl::Output PositionNetImpl::forward(const torch::Tensor& markers,
 RotationNetImpl::RotationNetImpl(const SolverConfig& c) : config(c) {
   c.validate();
   const int W = c.width, K = c.num_markers(), J = c.num_joints();
-  marker_embed_in = register_module("marker_embed_in", nn::Linear(3, W));
+  const RotationFeatureLayout f = rotation_feature_layout(c);
+  if (f.relative) {
+    auto idx = [](const std::vector<int>& v) {
+      return torch::tensor(std::vector<int64_t>(v.begin(), v.end()), torch::kLong);
+    };
+    parent_index = register_buffer("parent_index", idx(f.parent));
+    child_index = register_buffer("child_index", idx(f.children).view({J, f.max_children}));
+    anchor_index = register_buffer("anchor_index", idx(f.anchor));
+  }
+  marker_embed_in = register_module("marker_embed_in", nn::Linear(f.marker_dim, W));
   marker_embed_out = register_module("marker_embed_out", nn::Linear(W, W));
   marker_id = register_parameter("marker_id", torch::randn({K, W}) * 0.02);
   if (c.use_joint_tokens) {
-    joint_embed_in = register_module("joint_embed_in", nn::Linear(3, W));
+    joint_embed_in = register_module("joint_embed_in", nn::Linear(f.joint_dim, W));
     joint_embed_out = register_module("joint_embed_out", nn::Linear(W, W));
   }
   joint_query = register_parameter("joint_query", torch::randn({J, W}) * 0.02);
@@ -135,11 +144,23 @@ RotationNetImpl::RotationNetImpl(const SolverConfig& c) : config(c) {
 torch::Tensor RotationNetImpl::forward(const torch::Tensor& markers, const torch::Tensor& joints) {
   const auto B = markers.size(0), K = markers.size(1);
   const auto J = joint_query.size(0), W = joint_query.size(1);
-  auto mt = embed_points(marker_embed_in, marker_embed_out, markers) + marker_id;
+  const RotationInput in = rotation_input(markers, joints);
+  auto mt = embed_points(marker_embed_in, marker_embed_out, in.markers) + marker_id;
   torch::Tensor jt = joint_query.unsqueeze(0).expand({B, J, W});
-  if (config.use_joint_tokens) jt = jt + embed_points(joint_embed_in, joint_embed_out, joints);
+  if (config.use_joint_tokens) jt = jt + embed_points(joint_embed_in, joint_embed_out, in.joints);
   auto x = norm(run_blocks(blocks, torch::cat({mt, jt}, 1)));
   return head(x.slice(1, K, K + J));
+}
+
+RotationNetImpl::RotationInput RotationNetImpl::rotation_input(const torch::Tensor& markers,
+                                                              const torch::Tensor& joints) const {
+  if (!config.rotation_relative) return {markers, joints};
+  const auto J = joints.size(1);
+  auto parent = joints.index_select(1, parent_index);
+  auto children = joints.index_select(1, child_index.view({-1})).view({joints.size(0), J, -1, 3});
+  auto child_vectors = (children - joints.unsqueeze(2)).flatten(2);  // [B,J,3C]
+  auto anchors = joints.index_select(1, anchor_index);
+  return {torch::cat({markers, markers - anchors}, -1), torch::cat({joints, joints - parent, child_vectors}, -1)};
 }
 
 std::vector<torch::Tensor> SolverNets::parameters() const {

@@ -95,6 +95,11 @@ class SolverStrategy : public train::ArchStrategy {
       if (o.fresh_rotation) {
         config_.rot_depth = o.rot_depth;
         config_.use_joint_tokens = o.use_joint_tokens;
+        config_.rotation_relative = false;
+        config_.marker_anchors.clear();
+        if (o.rotation_relative) config_.set_relative_rotation_inputs(MarkerLayout::builtin(config_.layout));
+      } else if (o.rotation_relative && !config_.rotation_relative) {
+        throw Error("train: --rot-relative with --init needs --fresh-rotation (the init's rotation net reads positions only)");
       }
     } else {
       config_ = train::fresh_config(o, d);
@@ -218,6 +223,7 @@ SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d) {
   config.set_layout(layout, d.mean_rest_markers);
   config.joint_names = d.joint_names;
   config.parents = d.parents;
+  if (o.rotation_relative) config.set_relative_rotation_inputs(layout);
   return config;
 }
 

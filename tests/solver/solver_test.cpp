@@ -1,3 +1,4 @@
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -102,9 +103,11 @@ SolverConfig tiny_config(int K = 10, int J = 6) {
   c.mlp_ratio = 2;
   c.rot_depth = 1;
   c.layout = "test";
-  for (int k = 0; k < K; ++k) c.marker_names.push_back("M" + std::to_string(k));
+  // fmt: "M" + std::to_string(k) trips GCC 12's false -Wrestrict (bug 105329)
+  // once this helper is inlined with constant sizes.
+  for (int k = 0; k < K; ++k) c.marker_names.push_back(fmt::format("M{}", k));
   for (int j = 0; j < J; ++j) {
-    c.joint_names.push_back("J" + std::to_string(j));
+    c.joint_names.push_back(fmt::format("J{}", j));
     c.parents.push_back(j - 1);
   }
   c.reference_indices = {0, 1, 2, 3};
@@ -165,6 +168,117 @@ TEST(ModelFiles, SetLayoutCentresRestMarkers) {
   EXPECT_EQ(c.num_markers(), 41);
   EXPECT_EQ(c.reference_indices.size(), 6u);
   EXPECT_NEAR(median_centre(c.rest_markers).norm(), 0.0, 1e-12);
+}
+
+// ---- relative rotation inputs ----
+
+TEST(RotationFeatures, HandMadeChainGivesSegmentVectors) {
+  // Joints 0 (root) -> 1 -> {2, 3}; 4 markers anchored on joints 0, 1, 3, 3.
+  SolverConfig c = tiny_config();
+  c.marker_names = {"A", "B", "C", "D"};
+  c.rest_markers.resize(4);
+  c.reference_indices = {0, 1, 2, 3};
+  c.parents = {-1, 0, 1, 1};
+  c.joint_names = {"J0", "J1", "J2", "J3"};
+  c.rotation_relative = true;
+  c.marker_anchors = {0, 1, 3, 3};
+  const RotationFeatureLayout l = rotation_feature_layout(c);
+  ASSERT_EQ(l.max_children, 2);
+  ASSERT_EQ(l.marker_dim, 6);
+  ASSERT_EQ(l.joint_dim, 12);
+  const std::vector<float> p = {0, 0, 1, 0, 0, 2, 1, 0, 2, 0, 1, 3};  // J0..J3
+  const std::vector<float> m = {0.5f, 0, 1, 0, 0.5f, 2, 0, 1, 3.5f, 9, 9, 9};
+  std::vector<float> mf(4 * 6), jf(4 * 12);
+  rotation_features(l, m.data(), p.data(), mf.data(), jf.data());
+  // Marker 1 at (0, 0.5, 2) on joint 1 at (0, 0, 2).
+  const std::vector<float> m1 = {0, 0.5f, 2, 0, 0.5f, 0};
+  EXPECT_EQ(std::vector<float>(mf.begin() + 6, mf.begin() + 12), m1);
+  // Root: parent vector 0, children J1 only (the second slot padded with 0).
+  const std::vector<float> j0 = {0, 0, 1, 0, 0, 0, 0, 0, 1, 0, 0, 0};
+  EXPECT_EQ(std::vector<float>(jf.begin(), jf.begin() + 12), j0);
+  // Joint 1: parent vector (0, 0, 1), children J2 - J1 = (1, 0, 0), J3 - J1 = (0, 1, 1).
+  const std::vector<float> j1 = {0, 0, 2, 0, 0, 1, 1, 0, 0, 0, 1, 1};
+  EXPECT_EQ(std::vector<float>(jf.begin() + 12, jf.begin() + 24), j1);
+  // A leaf: parent vector only.
+  const std::vector<float> j2 = {1, 0, 2, 1, 0, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_EQ(std::vector<float>(jf.begin() + 24, jf.begin() + 36), j2);
+}
+
+TEST(RotationFeatures, PositionsOnlyWhenOff) {
+  const RotationFeatureLayout l = rotation_feature_layout(tiny_config());
+  EXPECT_FALSE(l.relative);
+  EXPECT_EQ(l.marker_dim, 3);
+  EXPECT_EQ(l.joint_dim, 3);
+}
+
+TEST(RotationFeatures, AnchorsComeFromTheLayoutSegments) {
+  const SolverModel shipped = SolverModel::load(test::source_dir() / "models" / "default");
+  SolverConfig c = shipped.config();
+  c.set_relative_rotation_inputs(MarkerLayout::builtin("cmu41"));
+  ASSERT_TRUE(c.rotation_relative);
+  auto anchor_of = [&](const std::string& marker) {
+    const auto k = std::find(c.marker_names.begin(), c.marker_names.end(), marker) - c.marker_names.begin();
+    return c.joint_names.at(static_cast<size_t>(c.marker_anchors.at(static_cast<size_t>(k))));
+  };
+  EXPECT_EQ(anchor_of("LWRA"), "LeftForeArm");
+  EXPECT_EQ(anchor_of("RFIN"), "RightHand");
+  EXPECT_EQ(anchor_of("LFWT"), "Hips");
+  EXPECT_EQ(anchor_of("RHEE"), "RightFoot");
+  // Card round trip keeps them; a card with a bad anchor names it.
+  ModelCard card;
+  card.config = c;
+  const Json j = card.config.to_json();
+  const SolverConfig back = SolverConfig::from_json(j);
+  EXPECT_TRUE(back.rotation_relative);
+  EXPECT_EQ(back.marker_anchors, c.marker_anchors);
+  Json bad = j;
+  bad["marker_anchors"][3] = 99;
+  try {
+    SolverConfig::from_json(bad, "card.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("card.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("RBHD"), std::string::npos) << e.what();
+  }
+  bad = j;
+  bad.erase("marker_anchors");
+  EXPECT_THROW(SolverConfig::from_json(bad, "card.json"), Error);
+  // An old card (no key) reads positions only.
+  bad = j;
+  bad.erase("rotation_relative");
+  bad.erase("marker_anchors");
+  EXPECT_FALSE(SolverConfig::from_json(bad).rotation_relative);
+  // A skeleton without the layout's segments is refused by name.
+  SolverConfig renamed = shipped.config();
+  renamed.joint_names[4] = "Foot";  // LeftFoot
+  try {
+    renamed.set_relative_rotation_inputs(MarkerLayout::builtin("cmu41"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("LeftFoot"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RotationFeatures, RelativeModelLoadsAndSolves) {
+  ModelCard card;
+  card.config = tiny_config();
+  card.config.rotation_relative = true;
+  for (int k = 0; k < card.config.num_markers(); ++k) card.config.marker_anchors.push_back(k % 6);
+  const auto w = random_solver_weights(card.config);
+  EXPECT_EQ(w.at("rotation.marker_embed_in.weight").shape, (std::vector<size_t>{static_cast<size_t>(card.config.width), 6}));
+  const SolverModel model = SolverModel::from_weights(card, w);
+  // Weights of a positions-only model do not fit (embed_in is 3 wide).
+  ModelCard plain = card;
+  plain.config.rotation_relative = false;
+  EXPECT_THROW(SolverModel::from_weights(card, random_solver_weights(plain.config)), Error);
+  std::vector<Vec3f> x;
+  for (int k = 0; k < model.num_markers(); ++k) x.push_back(card.config.rest_markers[k].cast<float>());
+  std::vector<std::uint8_t> v(x.size(), 1);
+  SolverModel::Output out;
+  SolverModel::Workspace ws;
+  model.solve(x.data(), v.data(), out, ws);
+  ASSERT_TRUE(out.valid);
+  for (const auto& q : out.joint_rotations) EXPECT_NEAR(q.norm(), 1.0, 1e-5);
 }
 
 // ---- Eigen inference ----

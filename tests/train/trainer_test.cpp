@@ -113,8 +113,38 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_EQ(w0.at("position.joint_head.weight").data, w2.at("position.joint_head.weight").data);
   EXPECT_TRUE(w2.count("rotation.blocks.1.qkv.weight"));
   EXPECT_FALSE(w0.count("rotation.blocks.1.qkv.weight"));
+  // The same with relative rotation inputs; without --fresh-rotation the
+  // init's positions-only rotation net cannot take them.
+  TrainOptions rel = fresh;
+  rel.out = test::temp_dir("trainer_fresh_rel");
+  rel.rotation_relative = true;
+  run_training(rel);
+  const SolverModel mr = SolverModel::load(rel.out / "model");
+  EXPECT_TRUE(mr.config().rotation_relative);
+  EXPECT_EQ(mr.config().marker_anchors.size(), 41u);
+  const NpzArchive w3 = read_npz(rel.out / "model" / "model.npz");
+  EXPECT_EQ(w3.at("rotation.joint_embed_in.weight").shape[1], 6u + 3u * 3u);  // CMU: at most 3 children
+  EXPECT_EQ(w0.at("position.joint_head.weight").data, w3.at("position.joint_head.weight").data);
+  rel.fresh_rotation = false;
+  rel.out = test::temp_dir("trainer_fresh_rel2");
+  EXPECT_THROW(run_training(rel), Error);
   fresh.stage = "position";
   EXPECT_THROW(run_training(fresh), Error);  // nothing to make fresh
+}
+
+TEST(Trainer, RelativeRotationInputsFromScratch) {
+  TrainOptions o = tiny_options(test::temp_dir("trainer_rel_scratch"));
+  o.rotation_relative = true;
+  o.epochs = 1;
+  const TrainSummary s = run_training(o);
+  EXPECT_EQ(s.steps, 3);
+  const SolverModel m = SolverModel::load(o.out / "model");
+  EXPECT_TRUE(m.config().rotation_relative);
+  // Resume reads the architecture back from state.json.
+  TrainOptions r = o;
+  r.resume = true;
+  run_training(r);
+  EXPECT_TRUE(SolverModel::load(o.out / "model").config().rotation_relative);
 }
 
 TEST(Trainer, BadOptions) {

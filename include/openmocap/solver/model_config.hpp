@@ -30,6 +30,11 @@ struct SolverConfig {
   /// Position net: a visible marker's output is its input plus the head's
   /// offset (on); an occluded marker's output is the head alone.
   bool marker_residual = true;
+  /// Rotation net: tokens also read the vectors that fix a segment's
+  /// orientation (marker minus its anchor joint; joint minus its parent, each
+  /// child minus the joint; solver/rotation_features.hpp). Off in cards that
+  /// predate it.
+  bool rotation_relative = false;
 
   std::string layout;                     ///< marker layout name ("cmu41")
   std::vector<std::string> marker_names;  ///< K
@@ -40,6 +45,9 @@ struct SolverConfig {
   /// of the K markers at the origin). The alignment target is
   /// rest_markers[reference_indices].
   std::vector<Vec3> rest_markers;
+  /// K: the joint each marker rides on (its layout's first `segments` entry),
+  /// for rotation_relative; empty otherwise.
+  std::vector<int> marker_anchors;
 
   int num_markers() const { return static_cast<int>(marker_names.size()); }
   int num_joints() const { return static_cast<int>(joint_names.size()); }
@@ -50,6 +58,10 @@ struct SolverConfig {
   /// Fills layout name, marker names and reference indices from `layout`,
   /// and stores `rest_markers` (K, any frame) centred on their per-axis median.
   void set_layout(const MarkerLayout& layout, const std::vector<Vec3>& rest_markers);
+  /// Turns rotation_relative on and fills marker_anchors from `layout` (its
+  /// markers must be marker_names, in order; joint_names must be set).
+  /// Throws omc::Error naming a marker whose segment is not a joint.
+  void set_relative_rotation_inputs(const MarkerLayout& layout);
 
   Json to_json() const;
   /// `file` names the card in errors.

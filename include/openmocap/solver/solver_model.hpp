@@ -12,6 +12,7 @@
 #include "openmocap/core/rigid.hpp"
 #include "openmocap/core/types.hpp"
 #include "openmocap/solver/model_config.hpp"
+#include "openmocap/solver/rotation_features.hpp"
 
 namespace omc {
 
@@ -102,6 +103,7 @@ class SolverModel {
     std::vector<Vec3> pred_world, centres;
     std::vector<RigidTransform> align;
     std::vector<float> centred, pos_markers, pos_joints, al_markers, al_joints, six;
+    std::vector<float> rot_marker_in, rot_joint_in;  ///< rotation_relative features
     std::vector<std::uint8_t> vis;
     std::vector<int> frame_index;
     // SolveOptions::mirror_average: the mirrored frames and their solutions.
@@ -147,6 +149,7 @@ class SolverModel {
   std::vector<Vec3> reference_;
   solver_detail::PositionWeights pos_;
   solver_detail::RotationWeights rot_;
+  RotationFeatureLayout rot_features_;
   std::vector<int> mirror_marker_, mirror_joint_;  ///< empty: no complete left/right map
 };
 

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "openmocap/solver/model_config.hpp"
+#include "openmocap/solver/rotation_features.hpp"
 
 namespace omc::train {
 
@@ -93,8 +94,16 @@ struct RotationNetImpl : torch::nn::Module {
   /// aligned markers [B, K, 3], aligned joints [B, J, 3] -> 6D [B, J, 6]
   /// (first two columns of the joint's world rotation in the aligned frame).
   torch::Tensor forward(const torch::Tensor& markers, const torch::Tensor& joints);
+  /// The token inputs (solver/rotation_features.hpp): positions, or with
+  /// config.rotation_relative the positions and their segment vectors.
+  struct RotationInput {
+    torch::Tensor markers;  ///< [B, K, marker_dim]
+    torch::Tensor joints;   ///< [B, J, joint_dim]
+  };
+  RotationInput rotation_input(const torch::Tensor& markers, const torch::Tensor& joints) const;
 
   SolverConfig config;
+  torch::Tensor parent_index, child_index, anchor_index;  ///< rotation_relative only (buffers)
   torch::nn::Linear marker_embed_in{nullptr}, marker_embed_out{nullptr};
   torch::nn::Linear joint_embed_in{nullptr}, joint_embed_out{nullptr};
   torch::Tensor marker_id, joint_query;

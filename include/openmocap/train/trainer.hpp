@@ -42,7 +42,7 @@ struct TrainOptions {
   /// a position-stage model, or fine-tuning models/default).
   std::filesystem::path init;
   /// With `init`: a fresh rotation net of `rot_depth` blocks (and
-  /// `use_joint_tokens`) instead of the init's, the position net still
+  /// `use_joint_tokens`, `rotation_relative`) instead of the init's, the position net still
   /// loaded; e.g. a deeper rotation net on a trained, frozen position net.
   bool fresh_rotation = false;
 
@@ -69,6 +69,9 @@ struct TrainOptions {
   // Architecture (SolverConfig).
   int width = 96, depth = 4, heads = 4, rot_depth = 3, mlp_ratio = 2;
   bool use_joint_tokens = true;
+  /// SolverConfig::rotation_relative (marker anchors from the data's layout);
+  /// with `init`, applies only to a fresh rotation net (fresh_rotation).
+  bool rotation_relative = false;
 
   // Optimisation.
   int batch = 256;
