@@ -101,6 +101,9 @@ Runner register_train(CLI::App& app) {
   sub->add_flag("--rot-relative", o.rotation_relative,
                 "Rotation net tokens also read each marker's vector from its segment's joint and each "
                 "joint's vectors to its parent and children (with --init: needs --fresh-rotation)");
+  sub->add_flag("--rot-joint-markers", o.rotation_joint_markers,
+                "Also --rot-relative, and each rotation-net joint token reads the vectors to the markers "
+                "anchored on it (the pelvis: its waist markers; with --init: needs --fresh-rotation)");
   sub->add_option("--heads", o.heads, "Attention heads")->check(CLI::PositiveNumber);
   sub->add_option("--mlp-ratio", o.mlp_ratio, "Block MLP width / token width")->check(CLI::PositiveNumber);
   sub->add_option("--batch", o.batch, "Frames per step")->check(CLI::PositiveNumber);

@@ -42,6 +42,7 @@ void SolverConfig::validate() const {
         fail("marker_anchors entry " + std::to_string(marker_anchors[k]) + " of marker " + marker_names[k] +
              " is not a joint index");
   }
+  if (rotation_joint_markers && !rotation_relative) fail("rotation_joint_markers needs rotation_relative");
 }
 
 void SolverConfig::set_relative_rotation_inputs(const MarkerLayout& l) {
@@ -82,6 +83,7 @@ Json SolverConfig::to_json() const {
   j["marker_residual"] = marker_residual;
   j["rotation_relative"] = rotation_relative;
   if (rotation_relative) j["marker_anchors"] = marker_anchors;
+  j["rotation_joint_markers"] = rotation_joint_markers;
   j["K"] = num_markers();
   j["J"] = num_joints();
   j["layout"] = layout;
@@ -118,6 +120,8 @@ SolverConfig SolverConfig::from_json(const Json& j, const std::string& file) {
   c.marker_residual = j.value("marker_residual", true);
   c.rotation_relative = j.contains("rotation_relative") && json_get<bool>(j, "rotation_relative", file, ctx);
   if (c.rotation_relative) c.marker_anchors = json_get<std::vector<int>>(j, "marker_anchors", file, ctx);
+  c.rotation_joint_markers =
+      j.contains("rotation_joint_markers") && json_get<bool>(j, "rotation_joint_markers", file, ctx);
   c.layout = json_get<std::string>(j, "layout", file, ctx);
   c.marker_names = json_get<std::vector<std::string>>(j, "marker_names", file, ctx);
   c.joint_names = json_get<std::vector<std::string>>(j, "joint_names", file, ctx);

@@ -1,6 +1,7 @@
 #include "openmocap/solver/rotation_features.hpp"
 
 #include <algorithm>
+#include <cstddef>
 
 namespace omc {
 
@@ -22,8 +23,16 @@ RotationFeatureLayout rotation_feature_layout(const SolverConfig& c) {
     for (int i = 0; i < l.max_children; ++i)
       l.children[static_cast<size_t>(j) * l.max_children + i] = i < static_cast<int>(kids[j].size()) ? kids[j][i] : j;
   l.anchor = c.marker_anchors;
+  if (c.rotation_joint_markers) {
+    std::vector<std::vector<int>> on(static_cast<size_t>(J));
+    for (int k = 0; k < static_cast<int>(l.anchor.size()); ++k) on[l.anchor[k]].push_back(k);
+    for (const auto& v : on) l.max_joint_markers = std::max(l.max_joint_markers, static_cast<int>(v.size()));
+    l.joint_markers.assign(static_cast<size_t>(J) * l.max_joint_markers, -1);
+    for (int j = 0; j < J; ++j)
+      std::copy(on[j].begin(), on[j].end(), l.joint_markers.begin() + static_cast<std::ptrdiff_t>(j) * l.max_joint_markers);
+  }
   l.marker_dim = 6;
-  l.joint_dim = 6 + 3 * l.max_children;
+  l.joint_dim = 6 + 3 * l.max_children + 3 * l.max_joint_markers;
   return l;
 }
 
@@ -43,6 +52,14 @@ void rotation_features(const RotationFeatureLayout& l, const float* m, const flo
     put_diff(o + 3, p + 3 * j, p + 3 * l.parent[j]);
     for (int i = 0; i < l.max_children; ++i)
       put_diff(o + 6 + 3 * i, p + 3 * l.children[static_cast<size_t>(j) * l.max_children + i], p + 3 * j);
+    float* om = o + 6 + 3 * l.max_children;
+    for (int s = 0; s < l.max_joint_markers; ++s) {
+      const int k = l.joint_markers[static_cast<size_t>(j) * l.max_joint_markers + s];
+      if (k < 0)
+        std::fill(om + 3 * s, om + 3 * s + 3, 0.0f);
+      else
+        put_diff(om + 3 * s, m + 3 * k, p + 3 * j);
+    }
   }
 }
 

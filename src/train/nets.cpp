@@ -2,6 +2,7 @@
 // includes torch (compiles slowly); the Eigen twin is src/solver/solver_model.cpp.
 #include "openmocap/train/nets.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "openmocap/core/error.hpp"
@@ -127,6 +128,16 @@ RotationNetImpl::RotationNetImpl(const SolverConfig& c) : config(c) {
     parent_index = register_buffer("parent_index", idx(f.parent));
     child_index = register_buffer("child_index", idx(f.children).view({J, f.max_children}));
     anchor_index = register_buffer("anchor_index", idx(f.anchor));
+    if (f.max_joint_markers > 0) {
+      std::vector<int> index(f.joint_markers.size());
+      std::vector<float> mask(f.joint_markers.size());
+      for (size_t i = 0; i < index.size(); ++i) {
+        index[i] = std::max(f.joint_markers[i], 0);
+        mask[i] = f.joint_markers[i] >= 0 ? 1.0f : 0.0f;
+      }
+      joint_marker_index = register_buffer("joint_marker_index", idx(index).view({J, f.max_joint_markers}));
+      joint_marker_mask = register_buffer("joint_marker_mask", torch::tensor(mask).view({J, f.max_joint_markers, 1}));
+    }
   }
   marker_embed_in = register_module("marker_embed_in", nn::Linear(f.marker_dim, W));
   marker_embed_out = register_module("marker_embed_out", nn::Linear(W, W));
@@ -160,7 +171,12 @@ RotationNetImpl::RotationInput RotationNetImpl::rotation_input(const torch::Tens
   auto children = joints.index_select(1, child_index.view({-1})).view({joints.size(0), J, -1, 3});
   auto child_vectors = (children - joints.unsqueeze(2)).flatten(2);  // [B,J,3C]
   auto anchors = joints.index_select(1, anchor_index);
-  return {torch::cat({markers, markers - anchors}, -1), torch::cat({joints, joints - parent, child_vectors}, -1)};
+  std::vector<torch::Tensor> joint_parts = {joints, joints - parent, child_vectors};
+  if (joint_marker_index.defined()) {
+    auto on = markers.index_select(1, joint_marker_index.view({-1})).view({joints.size(0), J, -1, 3});
+    joint_parts.push_back(((on - joints.unsqueeze(2)) * joint_marker_mask.to(markers.scalar_type())).flatten(2));
+  }
+  return {torch::cat({markers, markers - anchors}, -1), torch::cat(joint_parts, -1)};
 }
 
 std::vector<torch::Tensor> SolverNets::parameters() const {

@@ -96,10 +96,16 @@ class SolverStrategy : public train::ArchStrategy {
         config_.rot_depth = o.rot_depth;
         config_.use_joint_tokens = o.use_joint_tokens;
         config_.rotation_relative = false;
+        config_.rotation_joint_markers = false;
         config_.marker_anchors.clear();
-        if (o.rotation_relative) config_.set_relative_rotation_inputs(MarkerLayout::builtin(config_.layout));
+        if (o.rotation_relative || o.rotation_joint_markers)
+          config_.set_relative_rotation_inputs(MarkerLayout::builtin(config_.layout));
+        config_.rotation_joint_markers = o.rotation_joint_markers;
       } else if (o.rotation_relative && !config_.rotation_relative) {
         throw Error("train: --rot-relative with --init needs --fresh-rotation (the init's rotation net reads positions only)");
+      } else if (o.rotation_joint_markers && !config_.rotation_joint_markers) {
+        throw Error("train: --rot-joint-markers with --init needs --fresh-rotation (the init's rotation net does not "
+                    "read its joints' markers)");
       }
     } else {
       config_ = train::fresh_config(o, d);
@@ -223,7 +229,8 @@ SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d) {
   config.set_layout(layout, d.mean_rest_markers);
   config.joint_names = d.joint_names;
   config.parents = d.parents;
-  if (o.rotation_relative) config.set_relative_rotation_inputs(layout);
+  if (o.rotation_relative || o.rotation_joint_markers) config.set_relative_rotation_inputs(layout);
+  config.rotation_joint_markers = o.rotation_joint_markers;
   return config;
 }
 

@@ -204,6 +204,50 @@ TEST(RotationFeatures, HandMadeChainGivesSegmentVectors) {
   EXPECT_EQ(std::vector<float>(jf.begin() + 24, jf.begin() + 36), j2);
 }
 
+TEST(RotationFeatures, JointMarkersGiveTheirVectors) {
+  // The chain above; markers 0 on J0, 1 on J1, 2 and 3 on J3.
+  SolverConfig c = tiny_config();
+  c.marker_names = {"A", "B", "C", "D"};
+  c.rest_markers.resize(4);
+  c.reference_indices = {0, 1, 2, 3};
+  c.parents = {-1, 0, 1, 1};
+  c.joint_names = {"J0", "J1", "J2", "J3"};
+  c.rotation_relative = true;
+  c.rotation_joint_markers = true;
+  c.marker_anchors = {0, 1, 3, 3};
+  const RotationFeatureLayout l = rotation_feature_layout(c);
+  ASSERT_EQ(l.max_joint_markers, 2);
+  ASSERT_EQ(l.joint_dim, 6 + 3 * 2 + 3 * 2);
+  EXPECT_EQ(l.joint_markers, (std::vector<int>{0, -1, 1, -1, -1, -1, 2, 3}));
+  const std::vector<float> p = {0, 0, 1, 0, 0, 2, 1, 0, 2, 0, 1, 3};
+  const std::vector<float> m = {0.5f, 0, 1, 0, 0.5f, 2, 0, 1, 3.5f, 9, 9, 9};
+  std::vector<float> mf(4 * 6), jf(4 * 18);
+  rotation_features(l, m.data(), p.data(), mf.data(), jf.data());
+  auto joint_markers_of = [&](int j) {
+    return std::vector<float>(jf.begin() + 18 * j + 12, jf.begin() + 18 * j + 18);
+  };
+  EXPECT_EQ(joint_markers_of(0), (std::vector<float>{0.5f, 0, 0, 0, 0, 0}));  // A - J0, padding
+  EXPECT_EQ(joint_markers_of(2), (std::vector<float>(6, 0.0f)));             // no markers
+  EXPECT_EQ(joint_markers_of(3), (std::vector<float>{0, 0, 0.5f, 9, 8, 6}));  // C - J3, D - J3
+  // The first 12 numbers are the relative inputs, unchanged.
+  EXPECT_EQ(std::vector<float>(jf.begin() + 18, jf.begin() + 30),
+            (std::vector<float>{0, 0, 2, 0, 0, 1, 1, 0, 0, 0, 1, 1}));
+  // Card round trip; an old card reads without; it needs the relative inputs.
+  const Json j = c.to_json();
+  EXPECT_TRUE(SolverConfig::from_json(j).rotation_joint_markers);
+  Json old = j;
+  old.erase("rotation_joint_markers");
+  EXPECT_FALSE(SolverConfig::from_json(old).rotation_joint_markers);
+  Json bad = j;
+  bad["rotation_relative"] = false;
+  try {
+    SolverConfig::from_json(bad, "card.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rotation_joint_markers"), std::string::npos) << e.what();
+  }
+}
+
 TEST(RotationFeatures, PositionsOnlyWhenOff) {
   const RotationFeatureLayout l = rotation_feature_layout(tiny_config());
   EXPECT_FALSE(l.relative);

@@ -93,89 +93,94 @@ ParityResult parity(const SolverConfig& cfg, int B, bool batched) {
   return r;
 }
 
+// Markers and joints to 1e-4 m, rotation matrices to `rotation_tolerance`.
+void expect_parity(const ParityResult& r, const char* label, double rotation_tolerance = 1e-4) {
+  std::printf("parity %s: markers %.2e joints %.2e rotations %.2e\n", label, r.markers, r.joints, r.rotations);
+  EXPECT_LT(r.markers, 1e-4) << label;
+  EXPECT_LT(r.joints, 1e-4) << label;
+  EXPECT_LT(r.rotations, rotation_tolerance) << label;
+}
+
 TEST(Parity, EigenMatchesLibtorchSingleFrame) {
-  auto r = parity(small_config(41, 31, 32, 2, 2), 6, false);
-  std::printf("parity single: markers %.2e joints %.2e rotations %.2e\n", r.markers, r.joints, r.rotations);
-  EXPECT_LT(r.markers, 1e-4);
-  EXPECT_LT(r.joints, 1e-4);
-  EXPECT_LT(r.rotations, 1e-4);
+  expect_parity(parity(small_config(41, 31, 32, 2, 2), 6, false), "single");
 }
 
 TEST(Parity, EigenMatchesLibtorchBatchedWithoutJointTokens) {
-  auto r = parity(small_config(41, 31, 64, 2, 1, false), 20, true);  // crosses a 16-frame chunk
-  std::printf("parity batched (no joint tokens): markers %.2e joints %.2e rotations %.2e\n", r.markers,
-              r.joints, r.rotations);
-  EXPECT_LT(r.markers, 1e-4);
-  EXPECT_LT(r.joints, 1e-4);
-  EXPECT_LT(r.rotations, 1e-4);
+  // 20 frames cross a 16-frame chunk.
+  expect_parity(parity(small_config(41, 31, 64, 2, 1, false), 20, true), "batched (no joint tokens)");
 }
 
 TEST(Parity, EigenMatchesLibtorchBatchedWithJointTokens) {
-  auto r = parity(small_config(20, 12, 32, 3, 2, true), 16, true);
-  std::printf("parity batched: markers %.2e joints %.2e rotations %.2e\n", r.markers, r.joints, r.rotations);
-  EXPECT_LT(r.markers, 1e-4);
-  EXPECT_LT(r.joints, 1e-4);
-  EXPECT_LT(r.rotations, 1e-4);
+  expect_parity(parity(small_config(20, 12, 32, 3, 2, true), 16, true), "batched");
 }
 
-SolverConfig relative_config(int K, int J, int width, int depth, int rot_depth) {
+SolverConfig relative_config(int K, int J, int width, int depth, int rot_depth, bool joint_markers = false) {
   SolverConfig c = small_config(K, J, width, depth, rot_depth, true);
   c.rotation_relative = true;
+  c.rotation_joint_markers = joint_markers;
   for (int k = 0; k < K; ++k) c.marker_anchors.push_back((k * 7) % J);
   return c;
 }
 
+// The rotation net alone matches to ~1e-6 (RotationNet.RelativeInputsMatchTheEigenFeatures);
+// in the whole solve the 1e-6 position differences reach the segment vectors,
+// and the perturbed random weights give some near-parallel 6D pairs, whose
+// Gram-Schmidt amplifies them (measured 1.7e-4): rotations to 5e-4.
 TEST(Parity, EigenMatchesLibtorchWithRelativeRotationInputs) {
-  auto r = parity(relative_config(41, 31, 32, 2, 2), 20, true);
-  std::printf("parity relative: markers %.2e joints %.2e rotations %.2e\n", r.markers, r.joints, r.rotations);
-  EXPECT_LT(r.markers, 1e-4);
-  EXPECT_LT(r.joints, 1e-4);
-  // The rotation net alone matches to ~1e-6 (RotationNet.RelativeInputsMatchTheEigenFeatures);
-  // here the 1e-6 position differences reach the segment vectors, and the
-  // perturbed random weights give some near-parallel 6D pairs, whose
-  // Gram-Schmidt amplifies them (measured 1.7e-4).
-  EXPECT_LT(r.rotations, 5e-4);
+  expect_parity(parity(relative_config(41, 31, 32, 2, 2), 20, true), "relative", 5e-4);
+}
+
+TEST(Parity, EigenMatchesLibtorchWithJointMarkerInputs) {
+  expect_parity(parity(relative_config(41, 31, 32, 2, 2, true), 20, true), "joint markers", 5e-4);
 }
 
 TEST(RotationNet, RelativeInputsMatchTheEigenFeatures) {
-  const SolverConfig c = relative_config(20, 12, 32, 1, 1);
-  train::RotationNet net(c);
   torch::manual_seed(4);
-  const int B = 3, K = c.num_markers(), J = c.num_joints();
-  auto m = torch::randn({B, K, 3}), p = torch::randn({B, J, 3});
-  const auto in = net->rotation_input(m, p);
-  const RotationFeatureLayout l = rotation_feature_layout(c);
-  ASSERT_EQ(in.markers.sizes(), (std::vector<int64_t>{B, K, l.marker_dim}));
-  ASSERT_EQ(in.joints.sizes(), (std::vector<int64_t>{B, J, l.joint_dim}));
-  std::vector<float> mf(static_cast<size_t>(K) * l.marker_dim), jf(static_cast<size_t>(J) * l.joint_dim);
-  for (int b = 0; b < B; ++b) {
-    auto mb = m[b].contiguous(), pb = p[b].contiguous();
-    rotation_features(l, mb.data_ptr<float>(), pb.data_ptr<float>(), mf.data(), jf.data());
-    EXPECT_LT(max_abs(in.markers[b], torch::from_blob(mf.data(), {K, l.marker_dim})), 1e-6);
-    EXPECT_LT(max_abs(in.joints[b], torch::from_blob(jf.data(), {J, l.joint_dim})), 1e-6);
+  const int B = 3;
+  for (bool joint_markers : {false, true}) {
+    const SolverConfig c = relative_config(20, 12, 32, 1, 1, joint_markers);
+    train::RotationNet net(c);
+    const int K = c.num_markers(), J = c.num_joints();
+    auto m = torch::randn({B, K, 3}), p = torch::randn({B, J, 3});
+    const auto in = net->rotation_input(m, p);
+    const RotationFeatureLayout l = rotation_feature_layout(c);
+    ASSERT_EQ(l.joint_dim, joint_markers ? 6 + 3 * l.max_children + 3 * l.max_joint_markers : 6 + 3 * l.max_children);
+    ASSERT_EQ(in.markers.sizes(), (std::vector<int64_t>{B, K, l.marker_dim}));
+    ASSERT_EQ(in.joints.sizes(), (std::vector<int64_t>{B, J, l.joint_dim}));
+    std::vector<float> mf(static_cast<size_t>(K) * l.marker_dim), jf(static_cast<size_t>(J) * l.joint_dim);
+    for (int b = 0; b < B; ++b) {
+      auto mb = m[b].contiguous(), pb = p[b].contiguous();
+      rotation_features(l, mb.data_ptr<float>(), pb.data_ptr<float>(), mf.data(), jf.data());
+      EXPECT_LT(max_abs(in.markers[b], torch::from_blob(mf.data(), {K, l.marker_dim})), 1e-6) << joint_markers;
+      EXPECT_LT(max_abs(in.joints[b], torch::from_blob(jf.data(), {J, l.joint_dim})), 1e-6) << joint_markers;
+    }
   }
   // The Eigen net on the same aligned inputs gives the same raw 6D outputs.
-  torch::manual_seed(5);
-  auto nets = train::make_nets(relative_config(41, 31, 32, 2, 2));
-  perturb(nets);
-  nets.train(false);
-  ModelCard card;
-  card.config = nets.config;
-  const auto model = SolverModel::from_weights(card, train::export_weights(nets));
-  auto am = torch::randn({B, 41, 3}) * 0.4, aj = torch::randn({B, 31, 3}) * 0.4;
-  torch::Tensor ref;
-  {
-    torch::NoGradGuard ng;
-    ref = nets.rotation->forward(am, aj);
+  for (bool joint_markers : {false, true}) {
+    torch::manual_seed(5);
+    auto nets = train::make_nets(relative_config(41, 31, 32, 2, 2, joint_markers));
+    perturb(nets);
+    nets.train(false);
+    ModelCard card;
+    card.config = nets.config;
+    const auto model = SolverModel::from_weights(card, train::export_weights(nets));
+    auto am = torch::randn({B, 41, 3}) * 0.4, aj = torch::randn({B, 31, 3}) * 0.4;
+    torch::Tensor ref;
+    {
+      torch::NoGradGuard ng;
+      ref = nets.rotation->forward(am, aj);
+    }
+    std::vector<float> six(static_cast<size_t>(B) * 31 * 6);
+    SolverModel::Workspace ws;
+    model.rotation_forward(am.contiguous().data_ptr<float>(), aj.contiguous().data_ptr<float>(), B, six.data(), ws);
+    const double scale = ref.abs().max().item<double>();
+    const double err = max_abs(ref, torch::from_blob(six.data(), {B, 31, 6}));
+    std::printf("relative rotation net (joint markers %d): max |6D| %.3f, max error %.2e\n", joint_markers, scale, err);
+    EXPECT_LT(err, 1e-5 * std::max(1.0, scale)) << joint_markers;
   }
-  std::vector<float> six(static_cast<size_t>(B) * 31 * 6);
-  SolverModel::Workspace ws;
-  model.rotation_forward(am.contiguous().data_ptr<float>(), aj.contiguous().data_ptr<float>(), B, six.data(), ws);
-  const double scale = ref.abs().max().item<double>();
-  const double err = max_abs(ref, torch::from_blob(six.data(), {B, 31, 6}));
-  std::printf("relative rotation net: max |6D| %.3f, max error %.2e\n", scale, err);
-  EXPECT_LT(err, 1e-5 * std::max(1.0, scale));
   // Off: the positions themselves.
+  torch::manual_seed(4);
+  auto m = torch::randn({B, 20, 3}), p = torch::randn({B, 12, 3});
   train::RotationNet plain(small_config(20, 12, 32, 1, 1));
   EXPECT_TRUE(torch::equal(plain->rotation_input(m, p).joints, p));
 }

@@ -4,6 +4,7 @@
 // 30 frames), the tiny training options, a synthetic SolverConfig, log.csv
 // readers, and one torch thread for the whole binary (robust when the cores
 // are shared).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -87,9 +88,10 @@ inline SolverConfig synthetic_config(int K, int J, int width, int depth, int rot
   c.rot_depth = rot_depth;
   c.use_joint_tokens = joint_tokens;
   c.layout = "synthetic";
-  for (int k = 0; k < K; ++k) c.marker_names.push_back("M" + std::to_string(k));
+  // fmt, not "M" + std::to_string: GCC 12 warns falsely (-Wrestrict, bug 105329) on the inlined concatenation.
+  for (int k = 0; k < K; ++k) c.marker_names.push_back(fmt::format("M{}", k));
   for (int j = 0; j < J; ++j) {
-    c.joint_names.push_back("J" + std::to_string(j));
+    c.joint_names.push_back(fmt::format("J{}", j));
     c.parents.push_back(j == 0 ? -1 : (j - 1) / 2);
   }
   c.reference_indices = {0, 1, 2, 3, 4, 5};

@@ -119,15 +119,37 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   rel.out = test::temp_dir("trainer_fresh_rel");
   rel.rotation_relative = true;
   run_training(rel);
-  const SolverModel mr = SolverModel::load(rel.out / "model");
+  const fs::path rel_out_model = rel.out / "model";
+  const SolverModel mr = SolverModel::load(rel_out_model);
   EXPECT_TRUE(mr.config().rotation_relative);
   EXPECT_EQ(mr.config().marker_anchors.size(), 41u);
   const NpzArchive w3 = read_npz(rel.out / "model" / "model.npz");
   EXPECT_EQ(w3.at("rotation.joint_embed_in.weight").shape[1], 6u + 3u * 3u);  // CMU: at most 3 children
   EXPECT_EQ(w0.at("position.joint_head.weight").data, w3.at("position.joint_head.weight").data);
+  // And with the joints' markers (the pelvis's waist markers): 4 at most on a
+  // cmu41 joint (Head, Hips), so 4 more vectors per joint token.
+  TrainOptions jm = fresh;
+  jm.out = test::temp_dir("trainer_fresh_jm");
+  jm.rotation_joint_markers = true;  // implies the relative inputs
+  run_training(jm);
+  const SolverConfig cj = SolverModel::load(jm.out / "model").config();
+  EXPECT_TRUE(cj.rotation_relative);
+  EXPECT_TRUE(cj.rotation_joint_markers);
+  EXPECT_EQ(read_npz(jm.out / "model" / "model.npz").at("rotation.joint_embed_in.weight").shape[1],
+            6u + 3u * 3u + 3u * 4u);
   rel.fresh_rotation = false;
   rel.out = test::temp_dir("trainer_fresh_rel2");
   EXPECT_THROW(run_training(rel), Error);
+  // A relative rotation net without joint markers cannot take them either.
+  TrainOptions jm2 = rel;
+  jm2.init = rel_out_model;
+  jm2.rotation_joint_markers = true;
+  try {
+    run_training(jm2);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--rot-joint-markers"), std::string::npos) << e.what();
+  }
   fresh.stage = "position";
   EXPECT_THROW(run_training(fresh), Error);  // nothing to make fresh
 }

@@ -35,6 +35,12 @@ struct SolverConfig {
   /// child minus the joint; solver/rotation_features.hpp). Off in cards that
   /// predate it.
   bool rotation_relative = false;
+  /// Rotation net, with rotation_relative: a joint token also reads the
+  /// vectors from the joint to the markers anchored on it (marker_anchors).
+  /// The pelvis needs them: the CMU root's children start at the root, so its
+  /// child vectors are zero and only its waist markers fix its orientation.
+  /// Off in cards that predate it.
+  bool rotation_joint_markers = false;
 
   std::string layout;                     ///< marker layout name ("cmu41")
   std::vector<std::string> marker_names;  ///< K

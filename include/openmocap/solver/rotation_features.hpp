@@ -8,6 +8,10 @@
 //   joint j:  [p_j, p_j - p_parent(j), p_c - p_j for its first C children]
 //             (6 + 3 C, C = the most children of any joint; missing children
 //             and the root's parent give zeros)
+//   with SolverConfig::rotation_joint_markers, joint j also reads
+//             [m_k - p_j for the markers k anchored on j]
+//             (3 S more, S = the most markers anchored on one joint; in
+//             marker order, missing ones give zeros)
 // The libtorch twin is train::rotation_input (src/train/nets.cpp); a test
 // checks that they agree.
 #include <vector>
@@ -28,6 +32,10 @@ struct RotationFeatureLayout {
   std::vector<int> children;
   /// K: each marker's anchor joint (SolverConfig::marker_anchors).
   std::vector<int> anchor;
+  int max_joint_markers = 0;  ///< S; 0 without rotation_joint_markers
+  /// J x max_joint_markers, row-major: the markers anchored on each joint in
+  /// marker order, padded with -1.
+  std::vector<int> joint_markers;
 };
 
 /// The feature layout of `config` (validated).

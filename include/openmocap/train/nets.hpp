@@ -104,6 +104,9 @@ struct RotationNetImpl : torch::nn::Module {
 
   SolverConfig config;
   torch::Tensor parent_index, child_index, anchor_index;  ///< rotation_relative only (buffers)
+  /// rotation_joint_markers only (buffers): [J, S] marker indices (padding 0)
+  /// and [J, S, 1] 1 for a real marker, 0 for padding.
+  torch::Tensor joint_marker_index, joint_marker_mask;
   torch::nn::Linear marker_embed_in{nullptr}, marker_embed_out{nullptr};
   torch::nn::Linear joint_embed_in{nullptr}, joint_embed_out{nullptr};
   torch::Tensor marker_id, joint_query;

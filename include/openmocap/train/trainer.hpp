@@ -72,6 +72,9 @@ struct TrainOptions {
   /// SolverConfig::rotation_relative (marker anchors from the data's layout);
   /// with `init`, applies only to a fresh rotation net (fresh_rotation).
   bool rotation_relative = false;
+  /// SolverConfig::rotation_joint_markers (implies rotation_relative); with
+  /// `init`, likewise only for a fresh rotation net.
+  bool rotation_joint_markers = false;
 
   // Optimisation.
   int batch = 256;
