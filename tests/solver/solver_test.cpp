@@ -172,8 +172,8 @@ TEST(ModelFiles, SetLayoutCentresRestMarkers) {
 
 // ---- relative rotation inputs ----
 
-TEST(RotationFeatures, HandMadeChainGivesSegmentVectors) {
-  // Joints 0 (root) -> 1 -> {2, 3}; 4 markers anchored on joints 0, 1, 3, 3.
+// Joints 0 (root) -> 1 -> {2, 3}; 4 markers anchored on joints 0, 1, 3, 3.
+SolverConfig hand_made_chain(bool joint_markers) {
   SolverConfig c = tiny_config();
   c.marker_names = {"A", "B", "C", "D"};
   c.rest_markers.resize(4);
@@ -181,7 +181,13 @@ TEST(RotationFeatures, HandMadeChainGivesSegmentVectors) {
   c.parents = {-1, 0, 1, 1};
   c.joint_names = {"J0", "J1", "J2", "J3"};
   c.rotation_relative = true;
+  c.rotation_joint_markers = joint_markers;
   c.marker_anchors = {0, 1, 3, 3};
+  return c;
+}
+
+TEST(RotationFeatures, HandMadeChainGivesSegmentVectors) {
+  const SolverConfig c = hand_made_chain(false);
   const RotationFeatureLayout l = rotation_feature_layout(c);
   ASSERT_EQ(l.max_children, 2);
   ASSERT_EQ(l.marker_dim, 6);
@@ -205,23 +211,14 @@ TEST(RotationFeatures, HandMadeChainGivesSegmentVectors) {
 }
 
 TEST(RotationFeatures, JointMarkersGiveTheirVectors) {
-  // The chain above; markers 0 on J0, 1 on J1, 2 and 3 on J3.
-  SolverConfig c = tiny_config();
-  c.marker_names = {"A", "B", "C", "D"};
-  c.rest_markers.resize(4);
-  c.reference_indices = {0, 1, 2, 3};
-  c.parents = {-1, 0, 1, 1};
-  c.joint_names = {"J0", "J1", "J2", "J3"};
-  c.rotation_relative = true;
-  c.rotation_joint_markers = true;
-  c.marker_anchors = {0, 1, 3, 3};
+  const SolverConfig c = hand_made_chain(true);  // markers 0 on J0, 1 on J1, 2 and 3 on J3
   const RotationFeatureLayout l = rotation_feature_layout(c);
   ASSERT_EQ(l.max_joint_markers, 2);
   ASSERT_EQ(l.joint_dim, 6 + 3 * 2 + 3 * 2);
   EXPECT_EQ(l.joint_markers, (std::vector<int>{0, -1, 1, -1, -1, -1, 2, 3}));
   const std::vector<float> p = {0, 0, 1, 0, 0, 2, 1, 0, 2, 0, 1, 3};
   const std::vector<float> m = {0.5f, 0, 1, 0, 0.5f, 2, 0, 1, 3.5f, 9, 9, 9};
-  std::vector<float> mf(4 * 6), jf(4 * 18);
+  std::vector<float> mf(4 * 6), jf(4 * 18, 7.0f);  // padding must be written, not left
   rotation_features(l, m.data(), p.data(), mf.data(), jf.data());
   auto joint_markers_of = [&](int j) {
     return std::vector<float>(jf.begin() + 18 * j + 12, jf.begin() + 18 * j + 18);
