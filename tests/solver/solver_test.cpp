@@ -284,10 +284,11 @@ TEST(RotationFeatures, AnchorsComeFromTheLayoutSegments) {
   bad = j;
   bad.erase("marker_anchors");
   EXPECT_THROW(SolverConfig::from_json(bad, "card.json"), Error);
-  // An old card (no key) reads positions only.
+  // An old card (no keys) reads positions only.
   bad = j;
   bad.erase("rotation_relative");
   bad.erase("marker_anchors");
+  bad.erase("rotation_joint_markers");
   EXPECT_FALSE(SolverConfig::from_json(bad).rotation_relative);
   // A skeleton without the layout's segments is refused by name.
   SolverConfig renamed = shipped.config();
