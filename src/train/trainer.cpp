@@ -96,11 +96,8 @@ class SolverStrategy : public train::ArchStrategy {
         config_.rot_depth = o.rot_depth;
         config_.use_joint_tokens = o.use_joint_tokens;
         config_.rotation_relative = false;
-        config_.rotation_joint_markers = false;
         config_.marker_anchors.clear();
-        if (o.rotation_relative || o.rotation_joint_markers)
-          config_.set_relative_rotation_inputs(MarkerLayout::builtin(config_.layout));
-        config_.rotation_joint_markers = o.rotation_joint_markers;
+        train::set_rotation_inputs(config_, o, MarkerLayout::builtin(config_.layout));
       } else if (o.rotation_relative && !config_.rotation_relative) {
         throw Error("train: --rot-relative with --init needs --fresh-rotation (the init's rotation net reads positions only)");
       } else if (o.rotation_joint_markers && !config_.rotation_joint_markers) {
@@ -215,6 +212,11 @@ class SolverStrategy : public train::ArchStrategy {
 
 namespace train {
 
+void set_rotation_inputs(SolverConfig& config, const TrainOptions& o, const MarkerLayout& layout) {
+  if (o.rotation_relative || o.rotation_joint_markers) config.set_relative_rotation_inputs(layout);
+  config.rotation_joint_markers = o.rotation_joint_markers;
+}
+
 SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d) {
   SolverConfig config;
   config.width = o.width;
@@ -229,8 +231,7 @@ SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d) {
   config.set_layout(layout, d.mean_rest_markers);
   config.joint_names = d.joint_names;
   config.parents = d.parents;
-  if (o.rotation_relative || o.rotation_joint_markers) config.set_relative_rotation_inputs(layout);
-  config.rotation_joint_markers = o.rotation_joint_markers;
+  set_rotation_inputs(config, o, layout);
   return config;
 }
 

@@ -73,6 +73,9 @@ class ArchStrategy {
 /// (layout, mean rest markers, skeleton). Throws omc::Error when the shards'
 /// marker names are not the layout's.
 SolverConfig fresh_config(const TrainOptions& o, const DataSummary& d);
+/// The rotation-net inputs `o` asks for (rotation_relative, rotation_joint_markers;
+/// the joint markers imply the relative inputs), anchors from `layout`.
+void set_rotation_inputs(SolverConfig& config, const TrainOptions& o, const MarkerLayout& layout);
 
 /// Option checks of the learned baselines (no --resume, stage both, sizes,
 /// the neighbour-fill transform); run before any data is loaded.
