@@ -54,6 +54,9 @@ Runner register_solve(CLI::App& app) {
   static bool mirror_average = false;
   sub->add_flag("--mirror-average", mirror_average,
                 "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
+  static bool no_segment_refine = false;
+  sub->add_flag("--no-segment-refine", no_segment_refine,
+                "Keep the rotation net's rotations (skip the model card's segment refinement)");
   sub->add_option("--mesh", mesh,
                   "Skinned body mesh in the glTF/glb and the JSON (for `openmocap view`): none (default), procedural, "
                   "makehuman")
@@ -70,6 +73,7 @@ Runner register_solve(CLI::App& app) {
     const SolverModel m = SolverModel::load(dir);
     TakeRunOptions o;
     o.solve.mirror_average = mirror_average;
+    o.solve.segment_refine = !no_segment_refine;
     o.gltf.body = body;
     o.input = input;
     o.read.min_matched_fraction = min_matched;

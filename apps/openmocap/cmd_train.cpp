@@ -104,6 +104,11 @@ Runner register_train(CLI::App& app) {
   sub->add_flag("--rot-joint-markers", o.rotation_joint_markers,
                 "Also --rot-relative, and each rotation-net joint token reads the vectors to the markers "
                 "anchored on it (the pelvis: its waist markers; with --init: needs --fresh-rotation)");
+  static double keep_visible_mm = -1.0;
+  sub->add_option("--keep-visible-mm", keep_visible_mm,
+                  "Solver: a visible marker the position net moves by less than this is output as observed, and "
+                  "the rotation net reads it so (default: 0 = off for a fresh model, the init's with --init)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--heads", o.heads, "Attention heads")->check(CLI::PositiveNumber);
   sub->add_option("--mlp-ratio", o.mlp_ratio, "Block MLP width / token width")->check(CLI::PositiveNumber);
   sub->add_option("--batch", o.batch, "Frames per step")->check(CLI::PositiveNumber);
@@ -128,6 +133,7 @@ Runner register_train(CLI::App& app) {
   sub->add_option("--max-train-frames", o.max_train_frames, "Cap on loaded train frames (0: all)");
   sub->add_flag("!--no-progress", o.progress, "No progress bar");
   return [] {
+    o.keep_visible_m = keep_visible_mm < 0 ? -1.0 : keep_visible_mm / 1000.0;
     for (const auto& d : data) o.data.emplace_back(d);
     o.out = out;
     o.init = init;

@@ -17,6 +17,7 @@ Runner register_remask(CLI::App& app);       // cmd_remask.cpp (derived occlusio
 Runner register_layouts(CLI::App& app);
 Runner register_train(CLI::App& app);
 Runner register_eval(CLI::App& app);
+Runner register_refine_calibrate(CLI::App& app);  // cmd_refine_calibrate.cpp (segment refinement)
 Runner register_solve(CLI::App& app);
 Runner register_view(CLI::App& app);         // cmd_view.cpp (viewer page)
 Runner register_serve(CLI::App& app);        // cmd_serve.cpp (live UDP solving)

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   add(&omc::cli::register_layouts);
   add(&omc::cli::register_train);
   add(&omc::cli::register_eval);
+  add(&omc::cli::register_refine_calibrate);
   add(&omc::cli::register_solve);
   add(&omc::cli::register_view);
   add(&omc::cli::register_serve);

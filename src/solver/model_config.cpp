@@ -1,6 +1,7 @@
 #include "openmocap/solver/model_config.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/markers/marker_layout.hpp"
@@ -43,6 +44,8 @@ void SolverConfig::validate() const {
              " is not a joint index");
   }
   if (rotation_joint_markers && !rotation_relative) fail("rotation_joint_markers needs rotation_relative");
+  if (!std::isfinite(keep_visible_m) || keep_visible_m < 0)
+    fail("keep_visible_m " + std::to_string(keep_visible_m) + " is not a distance >= 0");
 }
 
 void SolverConfig::set_relative_rotation_inputs(const MarkerLayout& l) {
@@ -84,6 +87,7 @@ Json SolverConfig::to_json() const {
   j["rotation_relative"] = rotation_relative;
   if (rotation_relative) j["marker_anchors"] = marker_anchors;
   j["rotation_joint_markers"] = rotation_joint_markers;
+  j["keep_visible_m"] = keep_visible_m;
   j["K"] = num_markers();
   j["J"] = num_joints();
   j["layout"] = layout;
@@ -122,6 +126,7 @@ SolverConfig SolverConfig::from_json(const Json& j, const std::string& file) {
   if (c.rotation_relative) c.marker_anchors = json_get<std::vector<int>>(j, "marker_anchors", file, ctx);
   c.rotation_joint_markers =
       j.contains("rotation_joint_markers") && json_get<bool>(j, "rotation_joint_markers", file, ctx);
+  c.keep_visible_m = j.contains("keep_visible_m") ? json_get<double>(j, "keep_visible_m", file, ctx) : 0.0;
   c.layout = json_get<std::string>(j, "layout", file, ctx);
   c.marker_names = json_get<std::vector<std::string>>(j, "marker_names", file, ctx);
   c.joint_names = json_get<std::vector<std::string>>(j, "joint_names", file, ctx);
@@ -154,6 +159,7 @@ Json ModelCard::to_json() const {
   j["training_time_s"] = training_time_s;
   j["metrics"] = metrics;
   j["extra"] = extra;
+  if (!segment_refine.empty()) j["segment_refine"] = segment_refine.to_json();
   return j;
 }
 
@@ -167,7 +173,26 @@ ModelCard ModelCard::from_json(const Json& j, const std::string& file) {
   c.training_time_s = j.value("training_time_s", 0.0);
   c.metrics = j.value("metrics", Json::object());
   c.extra = j.value("extra", Json::object());
+  if (j.contains("segment_refine")) c.segment_refine = SegmentRefineConfig::from_json(j["segment_refine"], file);
   return c;
+}
+
+std::vector<Vec3> card_rest_joints(const ModelCard& card, const std::string& file) {
+  const int J = card.config.num_joints();
+  const Json& r = card.extra.contains("rest_joints") ? card.extra["rest_joints"] : Json();
+  if (!r.is_array() || static_cast<int>(r.size()) != J)
+    throw_json_error(file, "extra.rest_joints is missing or does not hold the " + std::to_string(J) +
+                               " joints of the skeleton");
+  std::vector<Vec3> out;
+  out.reserve(static_cast<size_t>(J));
+  for (size_t j = 0; j < r.size(); ++j) {
+    const Json& p = r[j];
+    if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() || !p[2].is_number())
+      throw_json_error(file, "extra.rest_joints[" + std::to_string(j) + "] is not 3 numbers");
+    out.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    if (!out.back().allFinite()) throw_json_error(file, "extra.rest_joints[" + std::to_string(j) + "] is not finite");
+  }
+  return out;
 }
 
 std::filesystem::path model_weights_path(const std::filesystem::path& dir) { return dir / "model.npz"; }

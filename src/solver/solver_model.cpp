@@ -152,6 +152,13 @@ SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w
   const auto& c = card.config;
   m.reference_ = c.reference_markers();
   left_right_maps(c, m.mirror_marker_, m.mirror_joint_);
+  if (!card.segment_refine.empty()) {
+    try {
+      m.refiner_ = SegmentRefiner(c, card_rest_joints(card), card.segment_refine);
+    } catch (const Error& e) {
+      throw Error(std::string("model card: ") + e.what());
+    }
+  }
   const int W = c.width, K = c.num_markers(), J = c.num_joints(), Hd = c.mlp_ratio * c.width;
   auto& p = m.pos_;
   p.embed_in = load_linear(w, "position.embed_in", 3, W);
@@ -317,7 +324,17 @@ void SolverModel::solve_batch(const Vec3f* markers, const std::uint8_t* visible,
 
 void SolverModel::solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames,
                              Output* out, Workspace& ws, const SolveOptions& options) const {
-  if (!options.mirror_average) return solve_frames(markers, visible, frames, out, ws, options);
+  if (!options.mirror_average)
+    solve_frames(markers, visible, frames, out, ws, options);
+  else
+    solve_mirror_averaged(markers, visible, frames, out, ws, options);
+  if (!options.segment_refine || refiner_.empty()) return;
+  for (int f = 0; f < frames; ++f)
+    if (out[f].valid) refiner_.refine(out[f].joints, out[f].markers, out[f].joint_rotations);
+}
+
+void SolverModel::solve_mirror_averaged(const Vec3f* markers, const std::uint8_t* visible, int frames,
+                                        Output* out, Workspace& ws, const SolveOptions& options) const {
   if (!can_mirror())
     throw Error("mirror averaging (--mirror-average) needs a model whose layout and skeleton have a complete "
                 "left/right map; layout '" + card_.config.layout + "' of this model has none");
@@ -406,6 +423,14 @@ void SolverModel::solve_frames(const Vec3f* markers, const std::uint8_t* visible
     for (int k = 0; k < K; ++k) {
       const float* s = &ws.pos_markers[(static_cast<size_t>(i) * K + k) * 3];
       ws.pred_world[k] = Vec3(s[0], s[1], s[2]) + centre;
+      // SolverConfig::keep_visible_m: a visible marker that the net barely
+      // moves is taken as unshifted and kept exactly as observed.
+      if (c.keep_visible_m > 0) {
+        const size_t q = static_cast<size_t>(ws.frame_index[i]) * K + k;
+        const Vec3f& in = markers[q];
+        if (marker_usable(in, visible[q]) && (in.cast<double>() - ws.pred_world[k]).norm() < c.keep_visible_m)
+          ws.pred_world[k] = in.cast<double>();
+      }
       o.markers[k] = ws.pred_world[k];
     }
     for (int j = 0; j < J; ++j) {

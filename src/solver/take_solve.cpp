@@ -229,6 +229,7 @@ TakeSolution solve_take(const SolverModel& model, const Take& take, int batch, c
   s.joints = J;
   s.fps = take.fps;
   s.mirror_average = options.mirror_average;
+  s.segment_refine = options.segment_refine && !model.segment_refiner().empty();
   s.joint_positions.resize(static_cast<size_t>(s.frames) * J);
   s.joint_rotations.resize(static_cast<size_t>(s.frames) * J);
   s.marker_positions.resize(static_cast<size_t>(s.frames) * K);
@@ -258,13 +259,9 @@ TakeSolution solve_take(const SolverModel& model, const Take& take, int batch, c
 
 std::vector<Vec3> model_rest_joints(const SolverModel& model) {
   const Json& extra = model.card().extra;
-  const int J = model.num_joints();
-  if (!extra.contains("rest_joints") || !extra["rest_joints"].is_array() ||
-      static_cast<int>(extra["rest_joints"].size()) != J)
+  if (!extra.contains("rest_joints"))
     throw Error("solve: the model card has no rest_joints (J x 3) under extra: cannot build the BVH skeleton");
-  std::vector<Vec3> r;
-  for (const auto& p : extra["rest_joints"]) r.emplace_back(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
-  return r;
+  return card_rest_joints(model.card());
 }
 
 Skeleton solved_skeleton(const SolverModel& model, const TakeSolution& s) {
@@ -389,7 +386,7 @@ Json solution_json(const SolverModel& model, const Take& take, const TakeSolutio
   j["source"] = take.source;
   j["input_format"] = take.format;
   j["model"] = Json{{"layout", c.layout}, {"width", c.width}, {"depth", c.depth}, {"rot_depth", c.rot_depth},
-                    {"mirror_average", s.mirror_average}};
+                    {"mirror_average", s.mirror_average}, {"segment_refine", s.segment_refine}};
   j["fps"] = s.fps;
   j["frames"] = s.frames;
   j["joint_names"] = c.joint_names;

@@ -332,13 +332,20 @@ SolveOutput solve(SolverNets& nets, const torch::Tensor& markers, const torch::T
   o.valid = cb.usable.any(1);
   auto pos = nets.position->forward(cb.markers, cb.usable);
   auto c = cb.centres.unsqueeze(1);
-  o.markers = pos.markers + c;
+  o.markers = keep_visible(pos.markers, cb.markers, cb.usable, nets.config.keep_visible_m) + c;
   o.joints = pos.joints + c;
   o.alignment = align_batch(o.markers, nets.config);
   o.six = nets.rotation->forward(apply_alignment(o.alignment, o.markers),
                                  apply_alignment(o.alignment, o.joints));
   o.rotations = torch::matmul(o.alignment.R.transpose(-2, -1).unsqueeze(1), rotation_from_6d(o.six));
   return o;
+}
+
+torch::Tensor keep_visible(const torch::Tensor& predicted, const torch::Tensor& observed, const torch::Tensor& usable,
+                           double keep_m) {
+  if (keep_m <= 0) return predicted;
+  auto keep = usable.to(torch::kBool) & ((predicted - observed).norm(2, -1) < keep_m);
+  return torch::where(keep.unsqueeze(-1), observed, predicted);
 }
 
 // ---- model files ----

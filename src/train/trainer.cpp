@@ -107,6 +107,7 @@ class SolverStrategy : public train::ArchStrategy {
     } else {
       config_ = train::fresh_config(o, d);
     }
+    if (!state && o.keep_visible_m >= 0) config_.keep_visible_m = o.keep_visible_m;
     config_.validate();
     if (o.stage == "rotation" && !state && o.init.empty())
       throw Error("train: --stage rotation needs a trained position net: --init MODEL_DIR or --resume");
@@ -121,6 +122,7 @@ class SolverStrategy : public train::ArchStrategy {
       train::load_module_weights(read_model_files(o.init).weights, "position.", *nets_.position, npz);
     } else {
       nets_ = train::load_model(o.init);
+      nets_.config = config_;  // the init's architecture, with this run's keep_visible_m
     }
     if (state) {
       torch::serialize::InputArchive a;
@@ -166,7 +168,8 @@ class SolverStrategy : public train::ArchStrategy {
       }
     }
     if (train_rot_) {
-      auto pm = pos.markers.detach(), pj = pos.joints.detach();
+      auto pm = train::keep_visible(pos.markers.detach(), b.markers, b.visible, config_.keep_visible_m);
+      auto pj = pos.joints.detach();
       auto al = train::align_batch(pm, config_);
       auto six = nets_.rotation->forward(train::apply_alignment(al, pm), train::apply_alignment(al, pj));
       auto lr_deg = train::rotation_loss(six, train::rotations_to_aligned(al, b.gt_rotations)) * (180.0 / M_PI);

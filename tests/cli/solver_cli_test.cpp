@@ -4,6 +4,9 @@
 // with the model's joints and the take's frames, bad inputs exit 1.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "openmocap/core/file.hpp"
@@ -141,6 +144,72 @@ TEST(CliSolver, SolveShardToBvhAndData) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const NpzArchive z = read_npz(f.root / "solve" / "b.npz");
   EXPECT_EQ(z.at("J_t").shape, (std::vector<std::size_t>{30, 31, 3}));
+}
+
+// refine-calibrate on the val split, written into a copy of the model: the
+// report's JOE with and without the refinement is what eval then measures on
+// the same frames, the fixed joints are those whose local rotation never
+// moves in the val shards, and bad input is refused.
+TEST(CliSolver, RefineCalibrateWritesACardThatEvalUses) {
+  const auto& f = trained();
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  const fs::path model = f.root / "refined_model";
+  fs::remove_all(model);
+  fs::copy(f.model, model);
+  const fs::path rep = f.root / "refine.json";
+  auto r = test::run_command(cli() + " refine-calibrate --model " + quote(model) + " --data " + quote(f.data) +
+                             " --weights 0 0.3 --min-gain 0 --write-card --no-progress --json " + quote(rep));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("JOE (non-leaf joints)"), std::string::npos) << r.output;
+  const json report = json::parse(read_file(rep));
+  EXPECT_EQ(report["split"], "val");
+  EXPECT_EQ(report["frames"], 30);
+  const json card = json::parse(read_file(model / "model.json"));
+  EXPECT_EQ(card.value("segment_refine", json()), report["segment_refine"]);
+  ASSERT_FALSE(report["segment_refine"]["prior_weights"].empty()) << report.dump();
+  EXPECT_LE(report["joe_refined_deg"].get<double>(), report["joe_network_deg"].get<double>());
+  for (const auto& j : report["joints"]) {
+    double best = j["network_deg"].get<double>();
+    for (const auto& w : j["weights"]) best = std::min(best, w["deg"].get<double>());
+    EXPECT_NEAR(j["refined_deg"].get<double>(), best, 1e-12) << j.dump();  // min-gain 0: the best one
+  }
+
+  auto joe = [&](const std::string& extra) {
+    const fs::path out = f.root / "refine_eval.json";
+    auto e = test::run_command(cli() + " eval --model " + quote(model) + " --data " + quote(f.data) +
+                               " --split val --no-progress --json " + quote(out) + extra);
+    EXPECT_EQ(e.exit_code, 0) << e.output;
+    const json j = json::parse(read_file(out));
+    EXPECT_EQ(j["segment_refine"], extra.empty());
+    return j["joe_deg"].get<double>();
+  };
+  EXPECT_NEAR(joe(""), report["joe_refined_deg"].get<double>(), 1e-9);
+  EXPECT_NEAR(joe(" --no-segment-refine"), report["joe_network_deg"].get<double>(), 1e-9);
+
+  // Fixed joints: the local rotation stays within the tolerance in every val frame.
+  const json manifest = json::parse(read_file(f.data / "manifest.json"));
+  std::vector<double> max_deg(31, 0.0);
+  std::vector<std::string> names;
+  for (const auto& s : manifest["shards"]) {
+    if (s["split"] != "val") continue;
+    const NpzArchive z = read_npz(f.data / s["file"].get<std::string>());
+    const auto q = z.at("J_local").to_floats();
+    for (size_t i = 0; i < q.size() / 4; ++i)
+      max_deg[i % 31] = std::max(max_deg[i % 31], 2.0 * std::acos(std::min(1.0, std::abs(double(q[4 * i])))) * 180 / M_PI);
+  }
+  const auto joint_names = card["architecture"]["joint_names"].get<std::vector<std::string>>();
+  const auto fixed = report["fixed_joints"].get<std::vector<std::string>>();
+  for (int j = 1; j < 31; ++j) {
+    const bool is_fixed = std::find(fixed.begin(), fixed.end(), joint_names[j]) != fixed.end();
+    EXPECT_EQ(is_fixed, max_deg[j] <= 0.5) << joint_names[j] << " " << max_deg[j];
+  }
+
+  r = test::run_command(cli() + " refine-calibrate --model " + quote(model) + " --data " + quote(f.data) +
+                        " --split val --weights -1 --no-progress");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  r = test::run_command(cli() + " refine-calibrate --model " + quote(f.root / "nothing") + " --data " + quote(f.data));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("nothing"), std::string::npos) << r.output;
 }
 
 TEST(CliSolver, SolveBadInputsExitOne) {

@@ -387,6 +387,50 @@ TEST(SolverModel, BatchedEqualsSingleFrameAndWorkspaceIsReused) {
   EXPECT_EQ(one.joints, two.joints);
 }
 
+// keep_visible_m: a visible marker the net moves less than the threshold
+// comes back exactly as observed, the others as the net put them; occluded
+// markers are always the net's. The card key round-trips; a negative one is
+// refused.
+TEST(SolverModel, KeepVisibleReturnsBarelyMovedMarkersAsObserved) {
+  ModelCard card;
+  card.config = tiny_config();
+  const auto w = random_solver_weights(card.config);
+  const int K = 10, n = 8;
+  auto fr = random_frames(n, K, 11);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> net, kept;
+  SolverModel::from_weights(card, w).solve_batch(fr.markers.data(), fr.visible.data(), n, net, ws);
+  std::vector<double> moved;
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < K; ++k)
+      if (fr.visible[f * K + k]) moved.push_back((net[f].markers[k] - fr.markers[f * K + k].cast<double>()).norm());
+  std::sort(moved.begin(), moved.end());
+  card.config.keep_visible_m = moved[moved.size() / 2];  // about half are kept
+  const SolverModel model = SolverModel::from_weights(card, w);
+  model.solve_batch(fr.markers.data(), fr.visible.data(), n, kept, ws);
+  int as_observed = 0, visible = 0;
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < K; ++k) {
+      const Vec3 in = fr.markers[f * K + k].cast<double>();
+      const bool keep = fr.visible[f * K + k] && (net[f].markers[k] - in).norm() < card.config.keep_visible_m;
+      EXPECT_EQ(kept[f].markers[k], keep ? in : net[f].markers[k]) << f << " " << k;
+      as_observed += keep;
+      visible += fr.visible[f * K + k];
+    }
+  EXPECT_GT(as_observed, 0);
+  EXPECT_LT(as_observed, visible);
+  // The position net's joints are the same; the rotations read the kept markers.
+  EXPECT_EQ(kept[0].joints, net[0].joints);
+  EXPECT_GT(kept[0].joint_rotations[1].angularDistance(net[0].joint_rotations[1]), 1e-6);
+
+  EXPECT_DOUBLE_EQ(ModelCard::from_json(card.to_json()).config.keep_visible_m, card.config.keep_visible_m);
+  Json old = card.to_json();
+  old["architecture"].erase("keep_visible_m");
+  EXPECT_EQ(ModelCard::from_json(old).config.keep_visible_m, 0.0);
+  card.config.keep_visible_m = -0.01;
+  EXPECT_THROW(SolverModel::from_weights(card, w), Error);
+}
+
 TEST(SolverModel, AllMissingFrameIsFlaggedAndNanIsMissing) {
   ModelCard card;
   card.config = tiny_config();

@@ -2,6 +2,8 @@
 // One translation unit (torch headers compile slowly).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -45,6 +47,8 @@ double max_abs(const torch::Tensor& a, const torch::Tensor& b) {
 
 struct ParityResult {
   double markers = 0, joints = 0, rotations = 0;
+  double kept = 0;  ///< fraction of the visible markers output exactly as observed (Eigen)
+  double median_moved = 0;  ///< about the median distance of a visible marker's output from its input (Eigen)
 };
 
 ParityResult parity(const SolverConfig& cfg, int B, bool batched) {
@@ -56,6 +60,7 @@ ParityResult parity(const SolverConfig& cfg, int B, bool batched) {
   card.config = cfg;
   auto model = SolverModel::from_weights(card, train::export_weights(nets));
   ParityResult r;
+  std::vector<double> moved;
   for (unsigned trial = 0; trial < 3; ++trial) {
     auto b = random_batch(B, cfg.num_markers(), 0.1 + 0.2 * trial, 100 + trial);
     torch::NoGradGuard ng;
@@ -74,8 +79,16 @@ ParityResult parity(const SolverConfig& cfg, int B, bool batched) {
     }
     const int K = cfg.num_markers(), J = cfg.num_joints();
     auto em = torch::empty({B, K, 3}), ej = torch::empty({B, J, 3}), er = torch::empty({B, J, 3, 3});
+    int visible = 0, kept = 0;
     for (int f = 0; f < B; ++f) {
       EXPECT_TRUE(out[f].valid);
+      for (int k = 0; k < K; ++k)
+        if (vp[f * K + k]) {
+          ++visible;
+          const double d = (out[f].markers[k] - mp[f * K + k].cast<double>()).norm();
+          kept += d < 1e-7 ? 1 : 0;
+          moved.push_back(d);
+        }
       for (int k = 0; k < K; ++k)
         for (int a = 0; a < 3; ++a) em[f][k][a] = out[f].markers[k][a];
       for (int j = 0; j < J; ++j) {
@@ -89,7 +102,12 @@ ParityResult parity(const SolverConfig& cfg, int B, bool batched) {
     r.markers = std::max(r.markers, max_abs(em, ref.markers));
     r.joints = std::max(r.joints, max_abs(ej, ref.joints));
     r.rotations = std::max(r.rotations, max_abs(er, ref.rotations));
+    r.kept += static_cast<double>(kept) / visible / 3.0;
   }
+  // Half-way between the two middle distances: no marker sits at the
+  // threshold, where float rounding could keep it in one path only.
+  std::sort(moved.begin(), moved.end());
+  r.median_moved = 0.5 * (moved[moved.size() / 2] + moved[moved.size() / 2 + 1]);
   return r;
 }
 
@@ -132,6 +150,18 @@ TEST(Parity, EigenMatchesLibtorchWithRelativeRotationInputs) {
 
 TEST(Parity, EigenMatchesLibtorchWithJointMarkerInputs) {
   expect_parity(parity(relative_config(41, 31, 32, 2, 2, true), 20, true), "joint markers", 5e-4);
+}
+
+TEST(Parity, EigenMatchesLibtorchKeepingVisibleMarkers) {
+  SolverConfig cfg = relative_config(41, 31, 32, 2, 2, true);
+  const ParityResult off = parity(cfg, 20, true);
+  EXPECT_EQ(off.kept, 0.0);  // off: the net moves every marker
+  cfg.keep_visible_m = off.median_moved;  // about half of them are kept
+  const ParityResult r = parity(cfg, 20, true);
+  expect_parity(r, "keep visible", 5e-4);
+  std::printf("kept %.3f of the visible markers\n", r.kept);
+  EXPECT_GT(r.kept, 0.1);  // the rule takes effect on some markers, not on all
+  EXPECT_LT(r.kept, 0.9);
 }
 
 TEST(RotationNet, RelativeInputsMatchTheEigenFeatures) {

@@ -137,6 +137,25 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_TRUE(cj.rotation_joint_markers);
   EXPECT_EQ(read_npz(jm.out / "model" / "model.npz").at("rotation.joint_embed_in.weight").shape[1],
             6u + 3u * 3u + 3u * 4u);
+  // keep_visible_m reaches the written card (the validation solver reads the
+  // same config), with a fresh rotation net and with the init's; a run that
+  // does not set it keeps the init's value.
+  for (const bool fresh_rotation : {true, false}) {
+    TrainOptions kv = fresh;
+    kv.out = test::temp_dir(fresh_rotation ? "trainer_keep_fresh" : "trainer_keep_init");
+    kv.fresh_rotation = fresh_rotation;
+    kv.keep_visible_m = 0.05;
+    run_training(kv);
+    EXPECT_DOUBLE_EQ(SolverModel::load(kv.out / "model").config().keep_visible_m, 0.05) << fresh_rotation;
+    TrainOptions again = kv;
+    again.out = test::temp_dir(fresh_rotation ? "trainer_keep_fresh2" : "trainer_keep_init2");
+    again.init = kv.out / "model";
+    again.fresh_rotation = false;
+    again.keep_visible_m = -1.0;
+    run_training(again);
+    EXPECT_DOUBLE_EQ(SolverModel::load(again.out / "model").config().keep_visible_m, 0.05) << fresh_rotation;
+  }
+  EXPECT_DOUBLE_EQ(SolverModel::load(fresh.out / "model").config().keep_visible_m, 0.0);
   rel.fresh_rotation = false;
   rel.out = test::temp_dir("trainer_fresh_rel2");
   EXPECT_THROW(run_training(rel), Error);

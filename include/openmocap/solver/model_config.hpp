@@ -10,6 +10,7 @@
 #include "openmocap/core/json.hpp"
 #include "openmocap/core/npz.hpp"
 #include "openmocap/core/types.hpp"
+#include "openmocap/solver/segment_refine.hpp"
 
 namespace omc {
 
@@ -41,6 +42,12 @@ struct SolverConfig {
   /// child vectors are zero and only its waist markers fix its orientation.
   /// Off in cards that predate it.
   bool rotation_joint_markers = false;
+  /// Position net output: a visible marker that the net moves by less than
+  /// this (metres) is taken as unshifted and output exactly as observed,
+  /// and the rotation net reads it so. The net's correction of a clean
+  /// marker is noise of a few cm; the shift noise it must undo is larger.
+  /// 0 (off) in cards that predate it.
+  double keep_visible_m = 0.0;
 
   std::string layout;                     ///< marker layout name ("cmu41")
   std::vector<std::string> marker_names;  ///< K
@@ -82,10 +89,18 @@ struct ModelCard {
   double training_time_s = 0.0;
   Json metrics = Json::object();  ///< e.g. {"val": {"jpe_cm": .., "joe_deg": ..}}
   Json extra = Json::object();    ///< anything else (optimizer, steps, seed)
+  /// Card key "segment_refine" (solver/segment_refine.hpp), written by
+  /// `openmocap refine-calibrate`; empty (absent) in older cards.
+  SegmentRefineConfig segment_refine;
 
   Json to_json() const;
   static ModelCard from_json(const Json& j, const std::string& file = "model.json");
 };
+
+/// The card's extra.rest_joints (J mean T-pose joints in the frame of
+/// config.rest_markers). Throws omc::Error naming `file` when it is missing,
+/// has the wrong size or a non-finite value.
+std::vector<Vec3> card_rest_joints(const ModelCard& card, const std::string& file = "model.json");
 
 /// Paths of the two files in a model directory.
 std::filesystem::path model_weights_path(const std::filesystem::path& dir);  ///< dir/model.npz

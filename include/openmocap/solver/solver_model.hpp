@@ -13,6 +13,7 @@
 #include "openmocap/core/types.hpp"
 #include "openmocap/solver/model_config.hpp"
 #include "openmocap/solver/rotation_features.hpp"
+#include "openmocap/solver/segment_refine.hpp"
 
 namespace omc {
 
@@ -65,6 +66,11 @@ struct SolveOptions {
   /// averaging"). Needs a model whose layout and skeleton have a complete
   /// left/right map (SolverModel::can_mirror).
   bool mirror_average = false;
+  /// Re-fit the rotations of the joints that the model card's
+  /// "segment_refine" names to the solved points of their segments
+  /// (solver/segment_refine.hpp), after the mirror averaging. A no-op for a
+  /// card without it; off: the rotation net's rotations as they are.
+  bool segment_refine = true;
 };
 
 /// The rotation S R S for the mirror S = diag(-1, 1, 1) (x -> -x): how a
@@ -125,6 +131,8 @@ class SolverModel {
   /// layout's mirror map and the CMU joint names): SolveOptions::mirror_average
   /// is available. Otherwise solving with it throws omc::Error.
   bool can_mirror() const { return !mirror_marker_.empty(); }
+  /// The card's segment refinement (empty when the card has none).
+  const SegmentRefiner& segment_refiner() const { return refiner_; }
   /// Local rotations from an Output's world rotations, given the parents.
   void local_rotations(const Output& out, std::vector<Quat>& local) const;
 
@@ -140,6 +148,8 @@ class SolverModel {
  private:
   void solve_impl(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
                   Workspace& ws, const SolveOptions& options) const;
+  void solve_mirror_averaged(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
+                             Workspace& ws, const SolveOptions& options) const;
   void solve_frames(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
                     Workspace& ws, const SolveOptions& options) const;
   void encode(int n, int T, const std::vector<solver_detail::Block>& blocks,
@@ -151,6 +161,7 @@ class SolverModel {
   solver_detail::RotationWeights rot_;
   RotationFeatureLayout rot_features_;
   std::vector<int> mirror_marker_, mirror_joint_;  ///< empty: no complete left/right map
+  SegmentRefiner refiner_;
 };
 
 }  // namespace omc

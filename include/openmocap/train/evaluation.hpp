@@ -76,6 +76,9 @@ struct EvalOptions {
   /// averaging); recorded as "mirror_average" in the result. Solver models
   /// only (a baseline's evaluation refuses it).
   bool mirror_average = false;
+  /// SolveOptions::segment_refine (the card's segment refinement, when it
+  /// has one); recorded as "segment_refine" in the result: whether it ran.
+  bool segment_refine = true;
 };
 
 /// Every shard of the split in every folder. JSON keys: jpe_cm, joe_deg,

@@ -204,6 +204,12 @@ struct SolveOutput {
 /// World markers [B, K, 3] + visible [B, K] -> everything (what
 /// SolverModel::solve computes in Eigen).
 SolveOutput solve(SolverNets& nets, const torch::Tensor& markers, const torch::Tensor& visible);
+/// SolverConfig::keep_visible_m on the position net's marker output: where
+/// `usable` (nonzero) and |predicted - observed| < keep_m, the observed
+/// marker; elsewhere the predicted one. Both [B, K, 3] in one frame; keep_m
+/// <= 0 returns `predicted`.
+torch::Tensor keep_visible(const torch::Tensor& predicted, const torch::Tensor& observed, const torch::Tensor& usable,
+                           double keep_m);
 
 // ---- model files -----------------------------------------------------------
 

@@ -75,6 +75,9 @@ struct TrainOptions {
   /// SolverConfig::rotation_joint_markers (implies rotation_relative); with
   /// `init`, likewise only for a fresh rotation net.
   bool rotation_joint_markers = false;
+  /// SolverConfig::keep_visible_m; negative: 0 for a fresh model, the init's
+  /// value with `init` (and the checkpoint's on resume, always).
+  double keep_visible_m = -1.0;
 
   // Optimisation.
   int batch = 256;
