@@ -49,7 +49,6 @@ RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::
 
   // Pass 1: the joints whose local rotation never leaves the identity.
   std::vector<double> max_local_deg(static_cast<size_t>(J), 0.0);
-  std::vector<Shard> shards;
   ProgressOptions po;
   po.label = "refine-calibrate";
   po.unit = "shards";
