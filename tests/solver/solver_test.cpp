@@ -529,9 +529,12 @@ TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
     }
   SolverModel::Workspace ws;
   std::vector<SolverModel::Output> plain, mirrored, avg, avg_of_mirror;
-  model.solve_batch(x.data(), v.data(), n, plain, ws);
-  model.solve_batch(px.data(), pv.data(), n, mirrored, ws);
-  SolveOptions o;
+  // The averaging alone; the card's segment refinement after it is checked below.
+  SolveOptions unrefined;
+  unrefined.segment_refine = false;
+  model.solve_batch(x.data(), v.data(), n, plain, ws, unrefined);
+  model.solve_batch(px.data(), pv.data(), n, mirrored, ws, unrefined);
+  SolveOptions o = unrefined;
   o.mirror_average = true;
   model.solve_batch(x.data(), v.data(), n, avg, ws, o);
   model.solve_batch(px.data(), pv.data(), n, avg_of_mirror, ws, o);
@@ -557,6 +560,17 @@ TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
       const Vec3 expect = 0.5 * (plain[f].markers[k] + unmirror(mirrored[f].markers[layout.mirror_index(k)]));
       EXPECT_LT((avg[f].markers[k] - expect).norm(), 1e-9);
     }
+  }
+  // With the shipped card's refinement: the averaged solution, then refined.
+  ASSERT_FALSE(model.segment_refiner().empty());
+  SolveOptions refined_options;
+  refined_options.mirror_average = true;
+  std::vector<SolverModel::Output> refined;
+  model.solve_batch(x.data(), v.data(), n, refined, ws, refined_options);
+  for (int f = 0; f < 3; ++f) {
+    std::vector<Quat> expect = avg[f].joint_rotations;
+    model.segment_refiner().refine(avg[f].joints, avg[f].markers, expect);
+    for (int j = 0; j < J; ++j) EXPECT_LT(refined[f].joint_rotations[j].angularDistance(expect[j]), 1e-9) << j;
   }
   EXPECT_FALSE(avg[3].valid);
   for (const auto& p : avg[3].joints) EXPECT_TRUE(p.isZero());
