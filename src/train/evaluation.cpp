@@ -180,11 +180,8 @@ Json evaluate_with(const SolverConfig& c, const FrameEvaluator& evaluate,
                    const std::vector<std::filesystem::path>& data, const EvalOptions& options);
 
 /// The Eigen solver as a BatchSolver (one workspace per call site).
-BatchSolver model_solver(const SolverModel& model, bool mirror_average = false, bool segment_refine = true) {
+BatchSolver model_solver(const SolverModel& model, const SolveOptions& o = {}) {
   auto ws = std::make_shared<SolverModel::Workspace>();
-  SolveOptions o;
-  o.mirror_average = mirror_average;
-  o.segment_refine = segment_refine;
   return [&model, ws, o](const Vec3f* m, const std::uint8_t* v, int n, std::vector<SolverModel::Output>& out) {
     model.solve_batch(m, v, n, out, *ws, o);
   };
@@ -212,8 +209,10 @@ std::int64_t evaluate_shard_frames(const SolverModel& model, const Shard& s, con
 
 Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                        const EvalOptions& options) {
-  Json r = evaluate_datasets(model.config(), model_solver(model, options.mirror_average, options.segment_refine),
-                             data, options);
+  SolveOptions so;
+  so.mirror_average = options.mirror_average;
+  so.segment_refine = options.segment_refine;
+  Json r = evaluate_datasets(model.config(), model_solver(model, so), data, options);
   r["mirror_average"] = options.mirror_average;
   r["segment_refine"] = options.segment_refine && !model.segment_refiner().empty();
   return r;

@@ -84,6 +84,7 @@ RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::
   std::vector<std::uint8_t> vis;
   std::vector<Vec3> jg, mg;
   std::vector<Mat3> rg;
+  std::vector<double> net_err(static_cast<size_t>(J));
   for (const auto& it : items) {
     Shard s = it.reader->load(it.index);
     const std::vector<int> fr = spaced_frames(s.frames, o.max_frames_per_shard);
@@ -102,12 +103,13 @@ RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::
       if (!r.valid) continue;
       shard_frame_truth(s, fr[i], jg, rg, mg);
       ++frames;
+      for (int j = 0; j < J; ++j) net_err[j] = rotation_error_deg(r.joint_rotations[j].toRotationMatrix(), rg[j]);
       for (int j = 0; j < J; ++j) {
-        net_joint[j] += rotation_error_deg(r.joint_rotations[j].toRotationMatrix(), rg[j]);
+        net_joint[j] += net_err[j];
         if (!refiner.has_segment(j)) continue;
         const auto& fol = refiner.followers(j);
-        double net = rotation_error_deg(r.joint_rotations[j].toRotationMatrix(), rg[j]);
-        for (int f : fol) net += rotation_error_deg(r.joint_rotations[f].toRotationMatrix(), rg[f]);
+        double net = net_err[j];
+        for (int f : fol) net += net_err[f];
         net_sum[j] += net;
         for (size_t w = 0; w < nw; ++w) {
           const Mat3 R = refiner.refine_joint(j, o.prior_weights[w], r.joints, r.markers, r.joint_rotations[j])
