@@ -77,6 +77,24 @@ void shard_frame_truth(const Shard& s, int f, std::vector<Vec3>& joints, std::ve
   }
 }
 
+void shard_solver_input(const Shard& s, const int* frames, int count, std::vector<Vec3f>& markers,
+                        std::vector<std::uint8_t>& visible) {
+  const int K = s.markers;
+  markers.resize(static_cast<size_t>(count) * K);
+  visible.resize(static_cast<size_t>(count) * K);
+  for (int i = 0; i < count; ++i) {
+    const int f = frames[i];
+    if (f < 0 || f >= s.frames)
+      throw Error(fmt::format("shard_solver_input: frame {} is outside the shard's {} frames", f, s.frames));
+    for (int k = 0; k < K; ++k) {
+      const size_t src = static_cast<size_t>(f) * K + k, dst = static_cast<size_t>(i) * K + k;
+      visible[dst] = s.visible[src];
+      markers[dst] = visible[dst] ? Vec3f(s.M1[src * 3], s.M1[src * 3 + 1], s.M1[src * 3 + 2])
+                                  : Vec3f(NAN, NAN, NAN);
+    }
+  }
+}
+
 namespace {
 
 /// Per-joint sums: position error (cm) and rotation error (deg).
@@ -138,7 +156,6 @@ using FrameEvaluator = std::function<std::int64_t(const Shard&, const std::vecto
 std::int64_t eval_frames(const BatchSolver& solve, const Shard& s, const std::vector<int>& frames_in,
                          MetricsAccumulator& all, std::vector<MetricsAccumulator>* frame_buckets,
                          std::int64_t* skipped, int batch, PerJoint* pj) {
-  const int K = s.markers;
   const std::vector<int> frames = all_frames_if_empty(s, frames_in);
   batch = std::max(1, batch);
   std::vector<SolverModel::Output> out;
@@ -147,17 +164,7 @@ std::int64_t eval_frames(const BatchSolver& solve, const Shard& s, const std::ve
   std::int64_t added = 0;
   for (size_t b0 = 0; b0 < frames.size(); b0 += batch) {
     const int n = static_cast<int>(std::min<size_t>(batch, frames.size() - b0));
-    m.resize(static_cast<size_t>(n) * K);
-    vis.resize(static_cast<size_t>(n) * K);
-    for (int i = 0; i < n; ++i) {
-      const int f = frames[b0 + i];
-      for (int k = 0; k < K; ++k) {
-        const size_t src = static_cast<size_t>(f) * K + k, dst = static_cast<size_t>(i) * K + k;
-        vis[dst] = s.visible[src];
-        m[dst] = vis[dst] ? Vec3f(s.M1[src * 3], s.M1[src * 3 + 1], s.M1[src * 3 + 2])
-                          : Vec3f(NAN, NAN, NAN);
-      }
-    }
+    shard_solver_input(s, frames.data() + b0, n, m, vis);
     solve(m.data(), vis.data(), n, out);
     const std::vector<int> part(frames.begin() + b0, frames.begin() + b0 + n);
     added += accumulate(s, part, out.data(), all, frame_buckets, skipped, pj);

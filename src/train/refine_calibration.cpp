@@ -32,7 +32,7 @@ std::vector<int> spaced_frames(int frames, int max_frames) {
 RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::vector<std::filesystem::path>& data,
                                            const RefineCalibrationOptions& o) {
   const SolverConfig& c = model.config();
-  const int J = c.num_joints(), K = c.num_markers();
+  const int J = c.num_joints();
   const std::vector<Vec3> rest = card_rest_joints(model.card());
   if (o.prior_weights.empty()) throw Error("refine-calibrate: no candidate prior weight");
   for (double w : o.prior_weights)
@@ -89,14 +89,7 @@ RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::
     Shard s = it.reader->load(it.index);
     const std::vector<int> fr = spaced_frames(s.frames, o.max_frames_per_shard);
     const int n = static_cast<int>(fr.size());
-    m.resize(static_cast<size_t>(n) * K);
-    vis.resize(static_cast<size_t>(n) * K);
-    for (int i = 0; i < n; ++i)
-      for (int k = 0; k < K; ++k) {
-        const size_t src = static_cast<size_t>(fr[i]) * K + k, dst = static_cast<size_t>(i) * K + k;
-        vis[dst] = s.visible[src];
-        m[dst] = vis[dst] ? Vec3f(s.M1[src * 3], s.M1[src * 3 + 1], s.M1[src * 3 + 2]) : Vec3f(NAN, NAN, NAN);
-      }
+    shard_solver_input(s, fr.data(), n, m, vis);
     model.solve_batch(m.data(), vis.data(), n, out, ws, so);
     for (int i = 0; i < n; ++i) {
       const auto& r = out[i];

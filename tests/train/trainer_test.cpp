@@ -43,6 +43,30 @@ TEST(Evaluation, OcclusionBuckets) {
   EXPECT_EQ(sequence_bucket_names().size(), 5u);
 }
 
+TEST(Evaluation, ShardSolverInputHidesOccludedMarkers) {
+  // The stored M1 of a hidden marker (zero in synth shards, anything here)
+  // must never reach the solver: it becomes NaN, in the order of `frames`.
+  Shard s;
+  s.allocate(3, 2, 1);
+  for (size_t i = 0; i < s.M1.size(); ++i) s.M1[i] = static_cast<float>(i) + 0.5f;
+  s.visible = {1, 0, 0, 1, 1, 1};  // frame 0: k0 seen; frame 1: k1 seen; frame 2: both
+  const std::vector<int> frames = {2, 0, 1};
+  std::vector<Vec3f> m;
+  std::vector<std::uint8_t> vis;
+  shard_solver_input(s, frames.data(), 3, m, vis);
+  ASSERT_EQ(m.size(), 6u);
+  ASSERT_EQ(vis.size(), 6u);
+  EXPECT_EQ(std::vector<std::uint8_t>(vis.begin(), vis.end()), (std::vector<std::uint8_t>{1, 1, 1, 0, 0, 1}));
+  EXPECT_EQ(m[0], Vec3f(12.5f, 13.5f, 14.5f));  // frame 2, marker 0
+  EXPECT_EQ(m[1], Vec3f(15.5f, 16.5f, 17.5f));  // frame 2, marker 1
+  EXPECT_EQ(m[2], Vec3f(0.5f, 1.5f, 2.5f));     // frame 0, marker 0
+  EXPECT_TRUE(m[3].array().isNaN().all());      // frame 0, marker 1 hidden
+  EXPECT_TRUE(m[4].array().isNaN().all());      // frame 1, marker 0 hidden
+  EXPECT_EQ(m[5], Vec3f(9.5f, 10.5f, 11.5f));   // frame 1, marker 1
+  const std::vector<int> bad = {3};
+  EXPECT_THROW(shard_solver_input(s, bad.data(), 1, m, vis), Error);
+}
+
 TEST(Trainer, LogStateExportResumeAndDeterminism) {
   const fs::path a = test::temp_dir("trainer_a"), b = test::temp_dir("trainer_b");
   const TrainSummary s = run_training(tiny_options(a));

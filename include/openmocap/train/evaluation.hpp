@@ -40,6 +40,14 @@ void check_shard_matches_model(const Shard& shard, const SolverConfig& config, c
 void shard_frame_truth(const Shard& shard, int frame, std::vector<Vec3>& joints, std::vector<Mat3>& rotations,
                        std::vector<Vec3>& markers);
 
+/// The solver's input for `count` frames of `shard`, frame numbers
+/// `frames[0..count)`: markers[i * K + k] is M1 where the marker is visible
+/// and NaN where it is hidden (the solver never sees a hidden marker's
+/// stored position); visible[i * K + k] is the shard's flag. Both vectors
+/// are resized to count * K. Throws omc::Error for a frame out of range.
+void shard_solver_input(const Shard& shard, const int* frames, int count, std::vector<Vec3f>& markers,
+                        std::vector<std::uint8_t>& visible);
+
 /// Solves frames `frames` (all when empty) of `shard` in batches and adds
 /// them to `all`; per-frame-bucket accumulators get each frame too when
 /// given (size 5). Frames with no usable marker are skipped and counted in
