@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Assemble a solver model from two trained model folders of one architecture:
+the position net (and the layout arrays) of POSITION_DIR, the rotation net of
+ROTATION_DIR, and ROTATION_DIR's card, with a note that says where each net
+came from. Used when the two stages were trained side by side (two runs, one
+core each); the result's card has no metrics until `openmocap eval --write-card`
+(the rotation run's own validation moves to extra.merged).
+
+  scripts/merge-nets.py POSITION_DIR ROTATION_DIR OUT_DIR
+
+Only the Python standard library: an .npz is a zip of .npy members.
+"""
+import json
+import os
+import sys
+import zipfile
+
+
+def fail(msg):
+    print(f"merge-nets: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def load_card(d):
+    p = os.path.join(d, "model.json")
+    try:
+        with open(p) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        fail(f"{p}: {e}")
+
+
+def members(d):
+    p = os.path.join(d, "model.npz")
+    try:
+        z = zipfile.ZipFile(p)
+    except (OSError, zipfile.BadZipFile) as e:
+        fail(f"{p}: {e}")
+    return p, z
+
+
+def main():
+    if len(sys.argv) != 4:
+        fail("usage: merge-nets.py POSITION_DIR ROTATION_DIR OUT_DIR")
+    pos_dir, rot_dir, out_dir = sys.argv[1:]
+    pos_card, rot_card = load_card(pos_dir), load_card(rot_dir)
+    if pos_card.get("architecture") != rot_card.get("architecture"):
+        fail(f"{pos_dir} and {rot_dir} have different architectures (model.json 'architecture')")
+    pos_path, pos = members(pos_dir)
+    rot_path, rot = members(rot_dir)
+    pos_names = {n for n in pos.namelist() if not n.startswith("rotation.")}
+    rot_names = {n for n in rot.namelist() if n.startswith("rotation.")}
+    want_rot = {n for n in pos.namelist() if n.startswith("rotation.")}
+    if rot_names != want_rot:
+        fail(f"{rot_path}: its rotation net's arrays differ from those of {pos_path}")
+    for n in pos_names & set(rot.namelist()):
+        if not n.startswith("position.") and pos.read(n) != rot.read(n):
+            fail(f"{n} differs between {pos_path} and {rot_path} (not one layout)")
+    os.makedirs(out_dir, exist_ok=True)
+    tmp = os.path.join(out_dir, "model.npz.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        # A fixed member time, so that the same inputs give the same file.
+        for src, names in ((pos, pos_names), (rot, rot_names)):
+            for n in sorted(names):
+                z.writestr(zipfile.ZipInfo(n, date_time=(1980, 1, 1, 0, 0, 0)), src.read(n),
+                           compress_type=zipfile.ZIP_DEFLATED)
+    os.replace(tmp, os.path.join(out_dir, "model.npz"))
+    card = rot_card
+    extra = card.setdefault("extra", {})
+    extra["merged"] = {
+        "position_net": {"model": pos_dir, "command": pos_card.get("command", ""),
+                         "training_time_s": pos_card.get("training_time_s", 0)},
+        # The rotation run validated on its own (old) position net: kept here, not as this model's metrics.
+        "rotation_net": {"model": rot_dir, "command": rot_card.get("command", ""),
+                         "training_metrics": rot_card.get("metrics", {})},
+        "note": "position net and layout arrays from position_net.model, rotation net and card from "
+                "rotation_net.model (scripts/merge-nets.py); metrics: openmocap eval --write-card",
+    }
+    card["metrics"] = {}
+    # A card's training_time_s is its own run's (extra.init holds the lineage's).
+    # Both runs started from the same init, so the merged run's own time is the sum.
+    if pos_card.get("extra", {}).get("init") != rot_card.get("extra", {}).get("init"):
+        print("merge-nets: warning: the two runs have different inits; the card keeps the rotation run's lineage",
+              file=sys.stderr)
+    card["training_time_s"] = rot_card.get("training_time_s", 0) + pos_card.get("training_time_s", 0)
+    with open(os.path.join(out_dir, "model.json"), "w") as f:
+        json.dump(card, f, indent=2)
+        f.write("\n")
+    print(f"merge-nets: wrote {out_dir}/model.npz ({len(pos_names)} position/layout + {len(rot_names)} rotation arrays)")
+
+
+if __name__ == "__main__":
+    main()
