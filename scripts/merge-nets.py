@@ -77,6 +77,10 @@ def main():
                 "rotation_net.model (scripts/merge-nets.py); metrics: openmocap eval --write-card",
     }
     card["metrics"] = {}
+    # A refinement calibrated for the rotation model's own position net does not hold for this
+    # pair: refine-calibrate it again.
+    dropped_refine = card.pop("segment_refine", None) is not None
+    card.pop("segment_refine_calibration", None)
     # A card's training_time_s is its own run's (extra.init holds the lineage's).
     # Both runs started from the same init, so the merged run's own time is the sum.
     if pos_card.get("extra", {}).get("init") != rot_card.get("extra", {}).get("init"):
@@ -87,6 +91,8 @@ def main():
         json.dump(card, f, indent=2)
         f.write("\n")
     print(f"merge-nets: wrote {out_dir}/model.npz ({len(pos_names)} position/layout + {len(rot_names)} rotation arrays)")
+    if dropped_refine:
+        print(f"merge-nets: {rot_dir}'s segment_refine was dropped: run openmocap refine-calibrate --write-card on {out_dir}")
 
 
 if __name__ == "__main__":
