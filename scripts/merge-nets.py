@@ -65,6 +65,9 @@ def main():
                 z.writestr(zipfile.ZipInfo(n, date_time=(1980, 1, 1, 0, 0, 0)), src.read(n),
                            compress_type=zipfile.ZIP_DEFLATED)
     os.replace(tmp, os.path.join(out_dir, "model.npz"))
+    # A model that was itself merged keeps the record of that merge.
+    earlier_merges = {key: src.get("extra", {}).get("merged")
+                      for key, src in (("position_net", pos_card), ("rotation_net", rot_card))}
     card = rot_card
     extra = card.setdefault("extra", {})
     extra["merged"] = {
@@ -76,6 +79,9 @@ def main():
         "note": "position net and layout arrays from position_net.model, rotation net and card from "
                 "rotation_net.model (scripts/merge-nets.py); metrics: openmocap eval --write-card",
     }
+    for key, earlier in earlier_merges.items():
+        if earlier is not None:
+            extra["merged"][key]["merged"] = earlier
     card["metrics"] = {}
     # A refinement calibrated for the rotation model's own position net does not hold for this
     # pair: refine-calibrate it again.

@@ -56,7 +56,7 @@ TEST(Evaluation, ShardSolverInputHidesOccludedMarkers) {
   shard_solver_input(s, frames.data(), 3, m, vis);
   ASSERT_EQ(m.size(), 6u);
   ASSERT_EQ(vis.size(), 6u);
-  EXPECT_EQ(std::vector<std::uint8_t>(vis.begin(), vis.end()), (std::vector<std::uint8_t>{1, 1, 1, 0, 0, 1}));
+  EXPECT_EQ(vis, (std::vector<std::uint8_t>{1, 1, 1, 0, 0, 1}));
   EXPECT_EQ(m[0], Vec3f(12.5f, 13.5f, 14.5f));  // frame 2, marker 0
   EXPECT_EQ(m[1], Vec3f(15.5f, 16.5f, 17.5f));  // frame 2, marker 1
   EXPECT_EQ(m[2], Vec3f(0.5f, 1.5f, 2.5f));     // frame 0, marker 0
