@@ -39,6 +39,15 @@ def members(d):
     return p, z
 
 
+def net_record(model_dir, card, **fields):
+    """Where one net came from; a model that was itself merged keeps the record of that merge."""
+    record = {"model": model_dir, "command": card.get("command", ""), **fields}
+    earlier = card.get("extra", {}).get("merged")
+    if earlier is not None:
+        record["merged"] = earlier
+    return record
+
+
 def main():
     if len(sys.argv) != 4:
         fail("usage: merge-nets.py POSITION_DIR ROTATION_DIR OUT_DIR")
@@ -65,23 +74,15 @@ def main():
                 z.writestr(zipfile.ZipInfo(n, date_time=(1980, 1, 1, 0, 0, 0)), src.read(n),
                            compress_type=zipfile.ZIP_DEFLATED)
     os.replace(tmp, os.path.join(out_dir, "model.npz"))
-    # A model that was itself merged keeps the record of that merge.
-    earlier_merges = {key: src.get("extra", {}).get("merged")
-                      for key, src in (("position_net", pos_card), ("rotation_net", rot_card))}
     card = rot_card
     extra = card.setdefault("extra", {})
     extra["merged"] = {
-        "position_net": {"model": pos_dir, "command": pos_card.get("command", ""),
-                         "training_time_s": pos_card.get("training_time_s", 0)},
+        "position_net": net_record(pos_dir, pos_card, training_time_s=pos_card.get("training_time_s", 0)),
         # The rotation run validated on its own (old) position net: kept here, not as this model's metrics.
-        "rotation_net": {"model": rot_dir, "command": rot_card.get("command", ""),
-                         "training_metrics": rot_card.get("metrics", {})},
+        "rotation_net": net_record(rot_dir, rot_card, training_metrics=rot_card.get("metrics", {})),
         "note": "position net and layout arrays from position_net.model, rotation net and card from "
                 "rotation_net.model (scripts/merge-nets.py); metrics: openmocap eval --write-card",
     }
-    for key, earlier in earlier_merges.items():
-        if earlier is not None:
-            extra["merged"][key]["merged"] = earlier
     card["metrics"] = {}
     # A refinement calibrated for the rotation model's own position net does not hold for this
     # pair: refine-calibrate it again.

@@ -417,6 +417,8 @@ TrainSummary run_training(const TrainOptions& o) {
                    {"stage", init_extra.value("stage", std::string())},
                    {"fresh_rotation", o.fresh_rotation}};
     if (init_extra.contains("init")) lineage["init"] = init_extra["init"];
+    // A merged init (scripts/merge-nets.py) got its position net from another run: keep that record.
+    if (init_extra.contains("merged")) lineage["merged"] = init_extra["merged"];
   }
   if (resuming && state.contains("rest_joints")) {
     rest_joints = state["rest_joints"];

@@ -107,6 +107,10 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   rot.epochs = 1;
   EXPECT_THROW(run_training(rot), Error);  // needs --init or --resume
   rot.init = a / "model";
+  // As if a/model had been assembled by scripts/merge-nets.py: its lineage record keeps that.
+  Json card_a = load_json(a / "model" / "model.json");
+  card_a["extra"]["merged"] = Json{{"position_net", {{"model", "other-run"}}}};
+  save_json(a / "model" / "model.json", card_a);
   const TrainSummary s3 = run_training(rot);
   EXPECT_EQ(s3.steps, 3);
   // The position net stayed frozen.
@@ -119,6 +123,7 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_EQ(card3["extra"]["init"]["model"], (a / "model").string());
   EXPECT_EQ(card3["extra"]["init"]["steps"], 9);
   EXPECT_EQ(card3["extra"]["init"]["stage"], "both");
+  EXPECT_EQ(card3["extra"]["init"]["merged"], card_a["extra"]["merged"]);
   EXPECT_FALSE(load_json(a / "model" / "model.json")["extra"].contains("init"));
 
   // A fresh, deeper rotation net on the same frozen position net.
