@@ -123,7 +123,7 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_EQ(card3["extra"]["init"]["model"], (a / "model").string());
   EXPECT_EQ(card3["extra"]["init"]["steps"], 9);
   EXPECT_EQ(card3["extra"]["init"]["stage"], "both");
-  EXPECT_EQ(card3["extra"]["init"]["merged"], card_a["extra"]["merged"]);
+  EXPECT_EQ(card3["extra"]["init"].value("merged", Json()), card_a["extra"]["merged"]);
   EXPECT_FALSE(load_json(a / "model" / "model.json")["extra"].contains("init"));
 
   // A fresh, deeper rotation net on the same frozen position net.
