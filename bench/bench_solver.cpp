@@ -3,9 +3,12 @@
 // mlp 2, rot_depth 3; K = 41 markers, J = 31 joints), single frame and
 // batched, and the libtorch forward of the same nets for comparison.
 //   build/bin/bench_solver [--benchmark_filter=Eigen]
-// and the shipped model (BM_ShippedModel; --benchmark_filter=Shipped).
+// and the shipped model (BM_ShippedModel; --benchmark_filter=Shipped), with
+// its single-frame latency distribution (BM_ShippedModelLatency: p50, p99).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -124,6 +127,40 @@ void run_shipped(benchmark::State& state, const SolveOptions& options) {
 }
 void BM_ShippedModel(benchmark::State& state) { run_shipped(state, {}); }
 BENCHMARK(BM_ShippedModel)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// Issue 4's latency target is on the tail: each single-frame solve is timed
+// on its own (steady_clock) over 512 different frames in turn, and the
+// distribution comes out as counters p50_us, p99_us and max_us (the
+// benchmark's own Time column is the mean).
+void BM_ShippedModelLatency(benchmark::State& state) {
+  const SolverModel* m = shipped_model();
+  if (!m) {
+    state.SkipWithError("no shipped model (models/default)");
+    return;
+  }
+  constexpr int kFrames = 512;
+  const size_t K = static_cast<size_t>(m->num_markers());
+  auto in = make_input(kFrames, m->num_markers());
+  SolverModel::Workspace ws;
+  SolverModel::Output one;
+  std::vector<double> us;
+  us.reserve(1 << 16);
+  size_t f = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    m->solve(in.markers.data() + f * K, in.visible.data() + f * K, one, ws);
+    benchmark::ClobberMemory();
+    us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    f = (f + 1) % kFrames;
+  }
+  std::sort(us.begin(), us.end());
+  auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))]; };
+  state.counters["p50_us"] = at(0.50);
+  state.counters["p99_us"] = at(0.99);
+  state.counters["max_us"] = us.back();
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_ShippedModelLatency)->Threads(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 // The same with test-time mirror averaging (SolveOptions::mirror_average:
 // two solves a frame).

@@ -67,9 +67,12 @@ std::vector<Block> load_blocks(const NpzArchive& w, const std::string& p, int de
 
 template <class In>
 void linear(const In& X, const Linear& L, RowMatF& Y) {
+  // The bias first (row copies: replicate() of a row vector is not
+  // vectorised), then the product added to it; `=` would zero the
+  // destination and then need a second pass for the bias.
   Y.resize(X.rows(), L.W.rows());
-  Y.noalias() = X * L.W.transpose();
-  Y.rowwise() += L.b;
+  for (Eigen::Index r = 0; r < Y.rows(); ++r) Y.row(r) = L.b;
+  Y.noalias() += X * L.W.transpose();
 }
 
 void layer_norm(const RowMatF& X, const LayerNorm& p, RowMatF& Y) {
@@ -82,6 +85,13 @@ void layer_norm(const RowMatF& X, const LayerNorm& p, RowMatF& Y) {
     const float inv = 1.0f / std::sqrt(var + kLnEps);
     Y.row(r).array() = (xc * inv) * p.g.array() + p.b.array();
   }
+}
+
+/// Rows q0..T-1 of each of the n frames of X ([n*T, W]) into Y ([n*(T-q0), W]).
+void gather_tokens(const RowMatF& X, int n, int T, int q0, RowMatF& Y) {
+  const Eigen::Index Tq = T - q0;
+  Y.resize(n * Tq, X.cols());
+  for (int f = 0; f < n; ++f) Y.middleRows(f * Tq, Tq) = X.middleRows(static_cast<Eigen::Index>(f) * T + q0, Tq);
 }
 
 void gelu_tanh(RowMatF& M) {
@@ -186,40 +196,64 @@ SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w
   return m;
 }
 
-// X [n*T, W] in, final-normed tokens in H out.
-void SolverModel::encode(int n, int T, const std::vector<Block>& blocks, const LayerNorm& norm,
-                         Workspace& ws) const {
+const RowMatF& SolverModel::encode(int n, int T, const std::vector<Block>& blocks, const LayerNorm& norm,
+                                  Workspace& ws, int keep_from) const {
   const int W = card_.config.width, heads = card_.config.heads, d = W / heads;
   const float scale = 1.0f / std::sqrt(static_cast<float>(d));
-  for (const Block& b : blocks) {
-    layer_norm(ws.X, b.norm1, ws.H);
+  // With keep_from > 0 the last block works on buffers of its own (always
+  // n * (T - keep_from) rows), so that no buffer changes size between calls.
+  const bool keep_some = keep_from > 0;
+  if (blocks.empty() && keep_some) {
+    gather_tokens(ws.X, n, T, keep_from, ws.XQ);
+    layer_norm(ws.XQ, norm, ws.HQ);
+    return ws.HQ;
+  }
+  for (size_t bi = 0; bi < blocks.size(); ++bi) {
+    const Block& b = blocks[bi];
+    // Tokens that query in this block: all of them, or in the last block
+    // only those that come out (rows q0..T-1 of each frame).
+    const bool compact = keep_some && bi + 1 == blocks.size();
+    const int q0 = compact ? keep_from : 0, Tq = T - q0;
+    RowMatF& X = compact ? ws.XQ : ws.X;
+    RowMatF& A = compact ? ws.AQ : ws.A;
+    RowMatF& S = compact ? ws.SQ : ws.S;
+    RowMatF& H = compact ? ws.HQ : ws.H;
+    RowMatF& M = compact ? ws.MQ : ws.M;
+    layer_norm(ws.X, b.norm1, ws.H);  // every token gives keys and values
     linear(ws.H, b.qkv, ws.QKV);
-    ws.A.resize(static_cast<Eigen::Index>(n) * T, W);
-    ws.S.resize(T, T);
-    ws.rowtmp.resize(T);
+    A.resize(static_cast<Eigen::Index>(n) * Tq, W);
+    S.resize(Tq, T);
     for (int f = 0; f < n; ++f) {
       const Eigen::Index r0 = static_cast<Eigen::Index>(f) * T;
       for (int h = 0; h < heads; ++h) {
-        auto Q = ws.QKV.block(r0, h * d, T, d);
+        auto Q = ws.QKV.block(r0 + q0, h * d, Tq, d);
         auto Kb = ws.QKV.block(r0, W + h * d, T, d);
         auto V = ws.QKV.block(r0, 2 * W + h * d, T, d);
-        ws.S.noalias() = Q * Kb.transpose();
-        ws.rowtmp = ws.S.rowwise().maxCoeff();
-        ws.S = ((ws.S.colwise() - ws.rowtmp) * scale).array().exp().matrix();
-        ws.rowtmp = ws.S.rowwise().sum();
-        ws.S.array().colwise() /= ws.rowtmp.array();
-        ws.A.block(r0, h * d, T, d).noalias() = ws.S * V;
+        S.noalias() = Q * Kb.transpose();
+        // Row by row over the row-major scores: contiguous rows keep Eigen's
+        // packet exp (a broadcast expression over the whole matrix falls back
+        // to scalar expf, a fifth of the solve on AVX2).
+        for (int t = 0; t < Tq; ++t) {
+          auto row = S.row(t).array();
+          const float mx = row.maxCoeff();
+          row = ((row - mx) * scale).exp();
+          row *= 1.0f / row.sum();
+        }
+        A.block(static_cast<Eigen::Index>(f) * Tq, h * d, Tq, d).noalias() = S * V;
       }
     }
-    linear(ws.A, b.proj, ws.H);
-    ws.X += ws.H;
-    layer_norm(ws.X, b.norm2, ws.H);
-    linear(ws.H, b.fc1, ws.M);
-    gelu_tanh(ws.M);
-    linear(ws.M, b.fc2, ws.H);
-    ws.X += ws.H;
+    if (compact) gather_tokens(ws.X, n, T, q0, ws.XQ);
+    linear(A, b.proj, H);
+    X += H;
+    layer_norm(X, b.norm2, H);
+    linear(H, b.fc1, M);
+    gelu_tanh(M);
+    linear(M, b.fc2, H);
+    X += H;
   }
-  layer_norm(ws.X, norm, ws.H);
+  RowMatF& out = keep_some ? ws.HQ : ws.H;
+  layer_norm(keep_some ? ws.XQ : ws.X, norm, out);
+  return out;
 }
 
 void SolverModel::position_forward(const float* centred, const std::uint8_t* visible, int n,
@@ -242,18 +276,18 @@ void SolverModel::position_forward(const float* centred, const std::uint8_t* vis
     }
     ws.X.block(r0 + K, 0, J, W) = p.joint_query;
   }
-  encode(n, T, p.blocks, p.norm, ws);
+  const RowMatF& H = encode(n, T, p.blocks, p.norm, ws);
   for (int f = 0; f < n; ++f) {
     const Eigen::Index r0 = static_cast<Eigen::Index>(f) * T;
     Eigen::Map<RowMatF> mo(markers_out + static_cast<size_t>(f) * K * 3, K, 3);
-    mo.noalias() = ws.H.block(r0, 0, K, W) * p.marker_head.W.transpose();
+    mo.noalias() = H.block(r0, 0, K, W) * p.marker_head.W.transpose();
     mo.rowwise() += p.marker_head.b;
     if (c.marker_residual)
       for (int k = 0; k < K; ++k)
         if (visible[f * K + k])
           mo.row(k) += Eigen::Map<const RowVecF>(centred + (static_cast<size_t>(f) * K + k) * 3, 3);
     Eigen::Map<RowMatF> jo(joints_out + static_cast<size_t>(f) * J * 3, J, 3);
-    jo.noalias() = ws.H.block(r0 + K, 0, J, W) * p.joint_head.W.transpose();
+    jo.noalias() = H.block(r0 + K, 0, J, W) * p.joint_head.W.transpose();
     jo.rowwise() += p.joint_head.b;
   }
 }
@@ -296,12 +330,11 @@ void SolverModel::rotation_forward(const float* aligned_markers, const float* al
   } else {
     for (int f = 0; f < n; ++f) ws.X.block(static_cast<Eigen::Index>(f) * T + K, 0, J, W) = r.joint_query;
   }
-  encode(n, T, r.blocks, r.norm, ws);
-  for (int f = 0; f < n; ++f) {
-    Eigen::Map<RowMatF> so(six_out + static_cast<size_t>(f) * J * 6, J, 6);
-    so.noalias() = ws.H.block(static_cast<Eigen::Index>(f) * T + K, 0, J, W) * r.head.W.transpose();
-    so.rowwise() += r.head.b;
-  }
+  // Only the joint tokens feed the head.
+  const RowMatF& H = encode(n, T, r.blocks, r.norm, ws, K);
+  Eigen::Map<RowMatF> so(six_out, static_cast<Eigen::Index>(n) * J, 6);
+  so.noalias() = H * r.head.W.transpose();
+  so.rowwise() += r.head.b;
 }
 
 void SolverModel::solve(const Vec3f* markers, const std::uint8_t* visible, Output& out,

@@ -132,6 +132,12 @@ TEST(Parity, EigenMatchesLibtorchBatchedWithJointTokens) {
   expect_parity(parity(small_config(20, 12, 32, 3, 2, true), 16, true), "batched");
 }
 
+// No blocks at all: the rotation net's joint tokens still come out alone
+// (SolverModel::encode with keep_from and no last block to do it).
+TEST(Parity, EigenMatchesLibtorchWithoutBlocks) {
+  expect_parity(parity(small_config(20, 12, 32, 0, 0, true), 6, true), "no blocks");
+}
+
 SolverConfig relative_config(int K, int J, int width, int depth, int rot_depth, bool joint_markers = false) {
   SolverConfig c = small_config(K, J, width, depth, rot_depth, true);
   c.rotation_relative = true;

@@ -104,7 +104,9 @@ class SolverModel {
   /// Per-thread buffers.
   struct Workspace {
     solver_detail::RowMatF X, H, QKV, A, M, S, E, P;
-    Eigen::VectorXf rowtmp;
+    /// encode's last block when only some tokens come out (their stream,
+    /// attention, scores, activations): sizes that never change between calls.
+    solver_detail::RowMatF XQ, AQ, SQ, HQ, MQ;
     std::vector<double> scratch;
     std::vector<Vec3> pred_world, centres;
     std::vector<RigidTransform> align;
@@ -152,8 +154,14 @@ class SolverModel {
                              Workspace& ws, const SolveOptions& options) const;
   void solve_frames(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
                     Workspace& ws, const SolveOptions& options) const;
-  void encode(int n, int T, const std::vector<solver_detail::Block>& blocks,
-              const solver_detail::LayerNorm& norm, Workspace& ws) const;
+  /// The stacked blocks over ws.X ([n*T, W]: n frames of T tokens) and the
+  /// final norm; returns the normed tokens (a workspace buffer). With
+  /// keep_from > 0 only tokens keep_from..T-1 of each frame come out
+  /// ([n*(T-keep_from), W]): the last block then runs its queries, projection
+  /// and MLP on those tokens alone (the others still give keys and values),
+  /// the same numbers for a fraction of the cost.
+  const solver_detail::RowMatF& encode(int n, int T, const std::vector<solver_detail::Block>& blocks,
+              const solver_detail::LayerNorm& norm, Workspace& ws, int keep_from = 0) const;
 
   ModelCard card_;
   std::vector<Vec3> reference_;
