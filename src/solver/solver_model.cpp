@@ -193,13 +193,20 @@ SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w
   r.blocks = load_blocks(w, "rotation", c.rot_depth, W, Hd);
   r.norm = load_norm(w, "rotation.norm", W);
   r.head = load_linear(w, "rotation.head", W, 6);
+  // The attention's 1/sqrt(d) goes into the query weights once, not into
+  // every score of every call.
+  const float scale = 1.0f / std::sqrt(static_cast<float>(W / c.heads));
+  for (auto* blocks : {&p.blocks, &r.blocks})
+    for (Block& b : *blocks) {
+      b.qkv.W.topRows(W) *= scale;
+      b.qkv.b.head(W) *= scale;
+    }
   return m;
 }
 
 const RowMatF& SolverModel::encode(int n, int T, const std::vector<Block>& blocks, const LayerNorm& norm,
                                   Workspace& ws, int keep_from) const {
   const int W = card_.config.width, heads = card_.config.heads, d = W / heads;
-  const float scale = 1.0f / std::sqrt(static_cast<float>(d));
   // With keep_from > 0 the last block works on buffers of its own (always
   // n * (T - keep_from) rows), so that no buffer changes size between calls.
   const bool keep_some = keep_from > 0;
@@ -236,7 +243,7 @@ const RowMatF& SolverModel::encode(int n, int T, const std::vector<Block>& block
         for (int t = 0; t < Tq; ++t) {
           auto row = S.row(t).array();
           const float mx = row.maxCoeff();
-          row = ((row - mx) * scale).exp();
+          row = (row - mx).exp();  // the queries carry the 1/sqrt(d) (from_weights)
           row *= 1.0f / row.sum();
         }
         A.block(static_cast<Eigen::Index>(f) * Tq, h * d, Tq, d).noalias() = S * V;
