@@ -15,7 +15,8 @@ std::filesystem::path data_path(const std::string& relative);
 std::filesystem::path source_dir();
 /// The built `openmocap` executable.
 std::filesystem::path cli_path();
-/// A fresh empty temporary directory, unique per call.
+/// A fresh empty temporary directory, unique per call; removed when the test
+/// process exits, unless one of its tests failed or OPENMOCAP_KEEP_TEST_DIRS=1.
 std::filesystem::path temp_dir(const std::string& tag);
 
 struct CommandResult {
