@@ -80,6 +80,19 @@ if(Torch_FOUND)
   message(STATUS "libtorch found: the train module is built")
   omc_add_module(train DEPS omc_solver omc_dataset "${TORCH_LIBRARIES}")
   target_compile_definitions(omc_train PUBLIC OPENMOCAP_HAVE_TORCH=1)
+  # Debian's Ceres links ATLAS's libf77blas, whose generic sgemm_ would be the
+  # one libtorch binds to (training 1.7x slower: docs/RESULTS.md, "Training
+  # speed"). OpenBLAS linked ahead of every other library of an executable
+  # comes first in the dynamic symbol lookup.
+  find_library(OMC_OPENBLAS_LIBRARY NAMES libopenblas.so.0 openblas)
+  if(OMC_OPENBLAS_LIBRARY)
+    target_link_options(omc_train INTERFACE
+      "SHELL:-Wl,--push-state,--no-as-needed ${OMC_OPENBLAS_LIBRARY} -Wl,--pop-state")
+    target_compile_definitions(omc_train PUBLIC OPENMOCAP_EXPECT_OPENBLAS=1)
+  else()
+    message(WARNING "OpenBLAS (libopenblas0-pthread) not found: libtorch binds "
+                    "to whichever BLAS comes first, and training is slower")
+  endif()
 else()
   message(STATUS "libtorch not found: training is disabled")
 endif()

@@ -17,6 +17,7 @@
 #include "openmocap/solver/solver_model.hpp"
 #include "openmocap/solver/take_solve.hpp"
 #ifdef OPENMOCAP_HAVE_TORCH
+#include "openmocap/train/cpu_runtime.hpp"
 #include "openmocap/train/nets.hpp"
 #endif
 
@@ -176,7 +177,7 @@ BENCHMARK(BM_ShippedModelMirrorAverage)->Arg(1)->Arg(16)->Threads(1)->Threads(2)
 // pipeline (centre, position net, Kabsch, rotation net); range(1) = threads.
 void BM_TorchSolve(benchmark::State& state) {
   const int B = static_cast<int>(state.range(0));
-  torch::set_num_threads(static_cast<int>(state.range(1)));
+  train::configure_cpu_runtime({.threads = static_cast<int>(state.range(1)), .tune_heap = false});
   torch::NoGradGuard ng;
   auto nets = train::make_nets(bench_config());
   nets.train(false);

@@ -26,3 +26,7 @@ if(TARGET omc_compare)
 endif()
 omc_add_module_tests(cli DEPS omc_body)
 add_subdirectory(viewer)  # test_viewer: view CLI + headless Chromium (tests/viewer/CMakeLists.txt)
+if(TARGET omc_train AND OMC_OPENBLAS_LIBRARY)
+  # `openmocap train` must report that libtorch's GEMMs run on OpenBLAS.
+  target_compile_definitions(test_cli PRIVATE OPENMOCAP_EXPECT_OPENBLAS=1)
+endif()

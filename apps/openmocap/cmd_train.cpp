@@ -125,7 +125,7 @@ Runner register_train(CLI::App& app) {
   sub->add_option("--w-vis", o.w_vis, "Weight of the clean visible marker term of L_P");
   sub->add_option("--w-rot", o.w_rot, "Weight of the rotation loss (deg) in stage both");
   sub->add_option("--seed", o.seed, "Seed of initialisation, sampling and augmentation");
-  sub->add_option("--threads", o.threads, "Torch threads (0: torch's default)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", o.threads, "Threads of libtorch and OpenBLAS (0: their defaults)")->check(CLI::NonNegativeNumber);
   sub->add_option("--occlusion-alpha", o.occlusion_alpha, "Sampler weight 1 + alpha * occluded fraction (0: uniform)");
   sub->add_flag("!--no-augment", o.augment, "No random rotation about Z / translation");
   sub->add_flag("!--no-mirror", o.mirror, "No mirrored samples");

@@ -9,6 +9,7 @@
 #include "methods.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/train/baseline_nets.hpp"
+#include "openmocap/train/cpu_runtime.hpp"
 
 namespace omc::compare_detail {
 namespace {
@@ -18,7 +19,7 @@ class LearnedMethod final : public CompareMethod {
   LearnedMethod(const std::string& arch, const std::filesystem::path& dir, int batch) : arch_(arch), dir_(dir) {
     batch_ = std::max(1, batch);
     // Solve speed is reported per thread.
-    torch::set_num_threads(1);
+    train::configure_cpu_runtime({.threads = 1, .tune_heap = false});
     const auto card_file = model_card_path(dir).string();
     const ModelCard card = ModelCard::from_json(load_json(model_card_path(dir)), card_file);
     const std::string found = train::card_arch(card, card_file);

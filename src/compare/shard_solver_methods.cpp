@@ -24,6 +24,7 @@
 #include "openmocap/baselines/subject.hpp"
 #include "openmocap/core/error.hpp"
 #include "openmocap/train/baseline_nets.hpp"
+#include "openmocap/train/cpu_runtime.hpp"
 
 namespace omc::compare_detail {
 namespace {
@@ -214,7 +215,7 @@ std::unique_ptr<CompareMethod> make_hybrid(const MethodSpec& spec, const MethodS
 
 std::unique_ptr<CompareMethod> make_neighbour_fill(const MethodSpec& spec, const MethodSettings& settings) {
   const auto dir = model_folder(spec, settings, false);
-  torch::set_num_threads(1);  // speed is reported per thread
+  train::configure_cpu_runtime({.threads = 1, .tune_heap = false});  // speed is reported per thread
   auto model = std::make_shared<NeighbourFillModel>(load_neighbour_fill_model(dir));
   model->nets.train(false);
   return std::make_unique<NeighbourFillMethod>(dir, std::move(model), settings);

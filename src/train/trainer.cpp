@@ -28,6 +28,7 @@
 #include "openmocap/solver/solver_model.hpp"
 #include "openmocap/train/baseline_nets.hpp"
 #include "openmocap/train/baseline_training.hpp"
+#include "openmocap/train/cpu_runtime.hpp"
 #include "openmocap/train/evaluation.hpp"
 #include "openmocap/train/nets.hpp"
 #include "training_loop.hpp"
@@ -266,7 +267,7 @@ TrainSummary run_training(const TrainOptions& o) {
   if (!solver) train::check_baseline_options(o);
   if (o.epochs <= 0 && o.time_budget_min <= 0) throw Error("train: give --epochs or --time-budget (or both)");
   if (o.batch <= 0 || o.epoch_steps <= 0) throw Error("train: --batch and --epoch-steps must be positive");
-  if (o.threads > 0) torch::set_num_threads(o.threads);
+  const train::CpuRuntime runtime = train::configure_cpu_runtime({.threads = o.threads});
   fs::create_directories(o.out);
   const fs::path ckpt_opt = o.out / "checkpoint_optimizer.pt", state_path = o.out / "state.json",
                  csv_path = o.out / "log.csv", model_dir = o.out / "model", best_dir = o.out / "best";
@@ -522,6 +523,7 @@ TrainSummary run_training(const TrainOptions& o) {
                   config.width, config.depth, config.rot_depth, config.heads,
                   resuming ? fmt::format(", resumed at step {}", step) : std::string(),
                   std::chrono::duration<double>(clock::now() - t_start).count()));
+  say("train: " + train::describe(runtime) + "\n");
 
   auto make_card = [&](double seconds) {
     ModelCard card;

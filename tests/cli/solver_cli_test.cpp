@@ -78,6 +78,19 @@ TEST(CliSolver, TrainWritesLogCheckpointAndModel) {
   EXPECT_EQ(csv.rfind("step,epoch,lr,samples,seconds,loss,", 0), 0u) << csv;
 }
 
+TEST(CliSolver, TrainReportsItsBlasHeapAndThreads) {
+  const auto& f = trained();
+  ASSERT_EQ(f.train.exit_code, 0) << f.train.output;
+  EXPECT_NE(f.train.output.find(", 1 thread\n"), std::string::npos) << f.train.output;
+#ifdef __GLIBC__
+  EXPECT_NE(f.train.output.find(", heap tuned,"), std::string::npos) << f.train.output;
+#endif
+#ifdef OPENMOCAP_EXPECT_OPENBLAS
+  // Debian's Ceres brings ATLAS into the process; OpenBLAS must still win.
+  EXPECT_NE(f.train.output.find("train: BLAS OpenBLAS ("), std::string::npos) << f.train.output;
+#endif
+}
+
 TEST(CliSolver, EvalJsonKeysAndBuckets) {
   const auto& f = trained();
   ASSERT_EQ(f.train.exit_code, 0) << f.train.output;

@@ -18,13 +18,14 @@
 #include "openmocap/core/file.hpp"
 #include "openmocap/dataset/synth.hpp"
 #include "openmocap/solver/model_config.hpp"
+#include "openmocap/train/cpu_runtime.hpp"
 #include "openmocap/train/trainer.hpp"
 #include "test_data.hpp"
 
 namespace omc::test {
 
 struct TorchOneThread : ::testing::Environment {
-  void SetUp() override { torch::set_num_threads(1); }
+  void SetUp() override { train::configure_cpu_runtime({.threads = 1}); }
 };
 inline const auto* const kTorchOneThread = ::testing::AddGlobalTestEnvironment(new TorchOneThread);
 

@@ -92,7 +92,7 @@ struct TrainOptions {
   double w_vis = 0.25;         ///< weight of the clean visible marker term
   double w_rot = 1.0;          ///< weight of the rotation loss in stage both
   std::uint64_t seed = 0;
-  int threads = 0;             ///< torch intra-op threads (0: keep torch's default)
+  int threads = 0;             ///< torch intra-op and OpenBLAS threads (0: keep their defaults)
 
   // Data.
   double occlusion_alpha = 9;  ///< OcclusionSampler w = 1 + alpha * o
