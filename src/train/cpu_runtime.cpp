@@ -8,6 +8,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 namespace omc::train {
 
 std::string blas_library() {
@@ -31,7 +33,7 @@ CpuRuntime configure_cpu_runtime(const CpuRuntimeOptions& o) {
   r.threads = torch::get_num_threads();
 #ifdef __GLIBC__
   if (o.tune_heap && o.heap_block_mb > 0) {
-    const int bytes = o.heap_block_mb * (1 << 20);
+    const int bytes = std::min(o.heap_block_mb, 256) * (1 << 20);  // mallopt takes an int
     // A fixed threshold (no dynamic adjustment), no trimming of the top of
     // the heap, and padding so that growing it is rare.
     r.heap_tuned = mallopt(M_MMAP_THRESHOLD, bytes) == 1 && mallopt(M_TRIM_THRESHOLD, 4 * bytes) == 1 &&

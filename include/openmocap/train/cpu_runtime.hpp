@@ -20,7 +20,7 @@ struct CpuRuntimeOptions {
   /// Serve blocks up to `heap_block_mb` from the heap and keep freed memory
   /// there (glibc only): a training process reuses the same sizes every step.
   bool tune_heap = true;
-  int heap_block_mb = 256;
+  int heap_block_mb = 256;  ///< at most 256
 };
 
 struct CpuRuntime {
