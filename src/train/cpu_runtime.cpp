@@ -22,7 +22,6 @@ std::string blas_library() {
 CpuRuntime configure_cpu_runtime(const CpuRuntimeOptions& o) {
   CpuRuntime r;
   r.blas_library = blas_library();
-  r.openblas = r.blas_library.find("openblas") != std::string::npos;
   if (o.threads > 0) {
     torch::set_num_threads(o.threads);
     // OpenBLAS keeps its own pool (all cores by default): without this a
@@ -45,7 +44,7 @@ CpuRuntime configure_cpu_runtime(const CpuRuntimeOptions& o) {
 
 std::string describe(const CpuRuntime& r) {
   const std::string blas = r.blas_library.empty() ? std::string("none loaded")
-                                                  : fmt::format("{} ({})", r.openblas ? "OpenBLAS" : "not OpenBLAS",
+                                                  : fmt::format("{} ({})", r.openblas() ? "OpenBLAS" : "not OpenBLAS",
                                                                 r.blas_library);
   return fmt::format("BLAS {}, heap {}, {} thread{}", blas, r.heap_tuned ? "tuned" : "default", r.threads,
                      r.threads == 1 ? "" : "s");

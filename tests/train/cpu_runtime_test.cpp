@@ -30,10 +30,10 @@ TEST(CpuRuntime, NamesTheBlasThatSgemmResolvesTo) {
   ASSERT_FALSE(lib.empty());
   const CpuRuntime r = configure_cpu_runtime({.tune_heap = false});
   EXPECT_EQ(r.blas_library, lib);
-  EXPECT_EQ(r.openblas, lib.find("openblas") != std::string::npos);
+  EXPECT_EQ(r.openblas(), lib.find("openblas") != std::string::npos);
   EXPECT_NE(describe(r).find(lib), std::string::npos) << describe(r);
 #ifdef OPENMOCAP_EXPECT_OPENBLAS
-  EXPECT_TRUE(r.openblas) << lib;
+  EXPECT_TRUE(r.openblas()) << lib;
 #endif
 }
 

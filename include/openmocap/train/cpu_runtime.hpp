@@ -25,9 +25,10 @@ struct CpuRuntimeOptions {
 
 struct CpuRuntime {
   std::string blas_library;  ///< the file that sgemm_ resolves to ("" when none is loaded)
-  bool openblas = false;     ///< blas_library is OpenBLAS
   bool heap_tuned = false;   ///< the glibc settings were accepted
   int threads = 0;           ///< torch's intra-op threads after the call
+
+  bool openblas() const { return blas_library.find("openblas") != std::string::npos; }
 };
 
 /// Applies the options to this process; safe to call more than once.
