@@ -74,6 +74,10 @@ Runner register_train(CLI::App& app) {
   sub->add_option("--init", init, "Start from the weights of a model folder (architecture from its card)");
   sub->add_flag("--fresh-rotation", o.fresh_rotation,
                 "With --init: load only the position net; a new rotation net of --rot-depth blocks");
+  sub->add_option("--grow-blocks", o.grow_blocks,
+                  "With --init: append this many attention blocks to each net the stage trains, each "
+                  "starting as the identity (a deeper model that begins where the init ends)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--arch", o.arch,
                   "openmocap (the solver), denoiser (Holden 2018 MLP), no-chain or coupled (ablations), "
                   "neighbour-fill (the denoiser MLP on markers completed by the neighbour fill); "

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "openmocap/core/error.hpp"
 #include "openmocap/solver/alignment.hpp"
 
@@ -80,9 +82,11 @@ void add_module_weights(NpzArchive& a, const std::string& prefix, const nn::Modu
   }
 }
 
-void load_module_weights(const NpzArchive& a, const std::string& prefix, nn::Module& m, const std::string& npz) {
+void load_module_weights(const NpzArchive& a, const std::string& prefix, nn::Module& m, const std::string& npz,
+                         const std::function<bool(const std::string&)>& keep) {
   torch::NoGradGuard ng;
   for (auto& p : m.named_parameters(true)) {
+    if (keep && keep(p.key())) continue;
     auto it = a.find(prefix + p.key());
     if (it == a.end()) throw Error::in_file(npz, "missing parameter '" + prefix + p.key() + "'");
     std::vector<int64_t> shape(it->second.shape.begin(), it->second.shape.end());
@@ -369,6 +373,49 @@ SolverNets load_model(const std::filesystem::path& dir, ModelCard* card_out) {
   load_module_weights(files.weights, "position.", *nets.position, npz);
   load_module_weights(files.weights, "rotation.", *nets.rotation, npz);
   if (card_out) *card_out = files.card;
+  return nets;
+}
+
+namespace {
+/// Index of the block a parameter path "blocks.N.xxx" belongs to, else -1.
+int block_index(const std::string& path) {
+  if (path.rfind("blocks.", 0) != 0) return -1;
+  return std::stoi(path.substr(7));
+}
+/// Zeroes the output Linears of blocks [first, end) so they add nothing.
+void zero_block_outputs(nn::ModuleList& blocks, int first) {
+  torch::NoGradGuard ng;
+  for (size_t i = size_t(first); i < blocks->size(); ++i) {
+    auto* b = blocks[i]->as<BlockImpl>();
+    for (auto* lin : {&b->proj, &b->fc2}) {
+      (*lin)->weight.zero_();
+      (*lin)->bias.zero_();
+    }
+  }
+}
+}  // namespace
+
+SolverNets load_grown_model(const std::filesystem::path& dir, const SolverConfig& grown) {
+  auto files = read_model_files(dir);
+  const std::string npz = model_weights_path(dir).string();
+  const SolverConfig& init = files.card.config;
+  SolverConfig same = grown;
+  same.depth = init.depth;
+  same.rot_depth = init.rot_depth;
+  same.keep_visible_m = init.keep_visible_m;
+  if (same.to_json() != init.to_json())
+    throw Error::in_file(model_card_path(dir).string(),
+                         "growing a model changes only its depth and rot_depth; the rest of the architecture differs");
+  if (grown.depth < init.depth || grown.rot_depth < init.rot_depth)
+    throw Error::in_file(model_card_path(dir).string(),
+                         fmt::format("cannot shrink a model (depth {} -> {}, rot_depth {} -> {})", init.depth,
+                                     grown.depth, init.rot_depth, grown.rot_depth));
+  auto nets = make_nets(grown);
+  auto added = [](int first) { return [first](const std::string& path) { return block_index(path) >= first; }; };
+  load_module_weights(files.weights, "position.", *nets.position, npz, added(init.depth));
+  load_module_weights(files.weights, "rotation.", *nets.rotation, npz, added(init.rot_depth));
+  zero_block_outputs(nets.position->blocks, init.depth);
+  zero_block_outputs(nets.rotation->blocks, init.rot_depth);
   return nets;
 }
 

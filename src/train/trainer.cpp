@@ -108,6 +108,13 @@ class SolverStrategy : public train::ArchStrategy {
     } else {
       config_ = train::fresh_config(o, d);
     }
+    if (o.grow_blocks < 0) throw Error("train: --grow-blocks must be >= 0");
+    if (o.grow_blocks > 0 && !state) {  // on resume the checkpoint's architecture is already grown
+      if (o.init.empty()) throw Error("train: --grow-blocks needs --init MODEL_DIR");
+      if (o.fresh_rotation) throw Error("train: --grow-blocks and --fresh-rotation do not go together");
+      if (o.stage != "rotation") config_.depth += o.grow_blocks;
+      if (o.stage != "position") config_.rot_depth += o.grow_blocks;
+    }
     if (!state && o.keep_visible_m >= 0) config_.keep_visible_m = o.keep_visible_m;
     config_.validate();
     if (o.stage == "rotation" && !state && o.init.empty())
@@ -117,6 +124,9 @@ class SolverStrategy : public train::ArchStrategy {
     torch::manual_seed(o.seed);
     if (o.init.empty() || state) {
       nets_ = train::make_nets(config_);
+    } else if (o.grow_blocks > 0) {
+      nets_ = train::load_grown_model(o.init, config_);
+      nets_.config = config_;
     } else if (o.fresh_rotation) {
       nets_ = train::make_nets(config_);
       const std::string npz = model_weights_path(o.init).string();
@@ -417,6 +427,7 @@ TrainSummary run_training(const TrainOptions& o) {
                    {"steps", init_extra.value("steps", 0)},
                    {"stage", init_extra.value("stage", std::string())},
                    {"fresh_rotation", o.fresh_rotation}};
+    if (o.grow_blocks > 0) lineage["grown_blocks"] = o.grow_blocks;
     if (init_extra.contains("init")) lineage["init"] = init_extra["init"];
     // A merged init (scripts/merge-nets.py) got its position net from another run: keep that record.
     if (init_extra.contains("merged")) lineage["merged"] = init_extra["merged"];

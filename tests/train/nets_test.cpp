@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 
+#include "openmocap/core/error.hpp"
 #include "openmocap/core/rotation.hpp"
 #include "openmocap/solver/solver_model.hpp"
 #include "openmocap/train/nets.hpp"
@@ -417,6 +418,60 @@ TEST(ModelFiles, SaveLoadRoundTripAndEigenLoad) {
   EXPECT_TRUE(npz.count("rotation.joint_embed_in.weight"));
   auto model = SolverModel::load(dir);
   EXPECT_EQ(model.num_joints(), 6);
+}
+
+TEST(ModelFiles, GrownModelStartsAsTheInitAndThenLearns) {
+  auto cfg = small_config(12, 6, 16, 1, 2);
+  auto nets = train::make_nets(cfg);
+  perturb(nets);
+  auto dir = test::temp_dir("train_model_grow");
+  train::save_model(dir, nets, ModelCard{});
+  SolverConfig grown = cfg;
+  grown.depth = 3;
+  grown.rot_depth = 3;
+  auto big = train::load_grown_model(dir, grown);
+  EXPECT_EQ(big.position->blocks->size(), 3u);
+  EXPECT_EQ(big.rotation->blocks->size(), 3u);
+  auto b = random_batch(4, 12, 0.2, 9);
+  {
+    torch::NoGradGuard ng;
+    auto o1 = train::solve(nets, b.markers, b.visible);
+    auto o2 = train::solve(big, b.markers, b.visible);
+    EXPECT_LT(max_abs(o1.markers, o2.markers), 1e-6);
+    EXPECT_LT(max_abs(o1.joints, o2.joints), 1e-6);
+    EXPECT_LT(max_abs(o1.rotations, o2.rotations), 1e-6);
+  }
+  // The init's weights are there; the new blocks' outputs are zero, their
+  // inputs are not (or they could never learn).
+  const auto w = train::export_weights(big);
+  EXPECT_EQ(w.at("position.blocks.0.fc1.weight").data, read_npz(model_weights_path(dir)).at("position.blocks.0.fc1.weight").data);
+  for (const std::string net : {"position.blocks.1.", "position.blocks.2.", "rotation.blocks.2."}) {
+    for (const std::string zero : {"proj.weight", "proj.bias", "fc2.weight", "fc2.bias"}) {
+      const auto v = w.at(net + zero).to_floats();
+      EXPECT_TRUE(std::all_of(v.begin(), v.end(), [](float x) { return x == 0.0f; })) << net + zero;
+    }
+    const auto q = w.at(net + "qkv.weight").to_floats();
+    EXPECT_TRUE(std::any_of(q.begin(), q.end(), [](float x) { return x != 0.0f; })) << net;
+  }
+  // One gradient step moves the new blocks off the identity.
+  auto gt = torch::eye(3).expand({4, 6, 3, 3});
+  auto out = train::solve(big, b.markers, b.visible);
+  auto loss = train::rotation_loss(out.six, gt) + out.joints.abs().mean();
+  loss.backward();
+  torch::optim::SGD sgd(big.parameters(), 0.1);
+  sgd.step();
+  const auto after = train::export_weights(big);
+  for (const std::string key : {"position.blocks.2.fc2.weight", "rotation.blocks.2.proj.weight"}) {
+    const auto v = after.at(key).to_floats();
+    EXPECT_TRUE(std::any_of(v.begin(), v.end(), [](float x) { return x != 0.0f; })) << key;
+  }
+  // Only depth may change, and only upwards.
+  SolverConfig wider = grown;
+  wider.width = 32;
+  EXPECT_THROW(train::load_grown_model(dir, wider), Error);
+  SolverConfig shallower = cfg;
+  shallower.rot_depth = 1;
+  EXPECT_THROW(train::load_grown_model(dir, shallower), Error);
 }
 
 }  // namespace

@@ -67,6 +67,51 @@ TEST(Evaluation, ShardSolverInputHidesOccludedMarkers) {
   EXPECT_THROW(shard_solver_input(s, bad.data(), 1, m, vis), Error);
 }
 
+// --grow-blocks: a deeper model that starts as the init; each stage grows
+// the net it trains, the other net is loaded as it was.
+TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
+  const fs::path a = test::temp_dir("trainer_grow_init");
+  run_training(tiny_options(a));
+  const SolverConfig c0 = SolverModel::load(a / "model").config();
+  const NpzArchive w0 = read_npz(a / "model" / "model.npz");
+
+  TrainOptions rot = tiny_options(test::temp_dir("trainer_grow_rot"));
+  rot.stage = "rotation";
+  rot.epochs = 1;
+  rot.grow_blocks = 2;
+  EXPECT_THROW(run_training(rot), Error);  // needs --init
+  rot.init = a / "model";
+  rot.fresh_rotation = true;
+  EXPECT_THROW(run_training(rot), Error);  // one or the other
+  rot.fresh_rotation = false;
+  run_training(rot);
+  const SolverConfig cr = SolverModel::load(rot.out / "model").config();
+  EXPECT_EQ(cr.rot_depth, c0.rot_depth + 2);
+  EXPECT_EQ(cr.depth, c0.depth);
+  const NpzArchive wr = read_npz(rot.out / "model" / "model.npz");
+  EXPECT_EQ(w0.at("position.joint_head.weight").data, wr.at("position.joint_head.weight").data);
+  EXPECT_NE(w0.at("rotation.head.weight").data, wr.at("rotation.head.weight").data);
+  EXPECT_TRUE(wr.count("rotation.blocks." + std::to_string(c0.rot_depth + 1) + ".proj.weight"));
+  EXPECT_EQ(load_json(rot.out / "model" / "model.json")["extra"]["init"].value("grown_blocks", 0), 2);
+
+  TrainOptions pos = rot;
+  pos.out = test::temp_dir("trainer_grow_pos");
+  pos.stage = "position";
+  pos.grow_blocks = 1;
+  run_training(pos);
+  const SolverConfig cp = SolverModel::load(pos.out / "model").config();
+  EXPECT_EQ(cp.depth, c0.depth + 1);
+  EXPECT_EQ(cp.rot_depth, c0.rot_depth);
+  const NpzArchive wp = read_npz(pos.out / "model" / "model.npz");
+  EXPECT_EQ(w0.at("rotation.head.weight").data, wp.at("rotation.head.weight").data);
+  EXPECT_NE(w0.at("position.joint_head.weight").data, wp.at("position.joint_head.weight").data);
+  // Resuming the grown run keeps its architecture (it does not grow again).
+  pos.resume = true;
+  const TrainSummary more = run_training(pos);
+  EXPECT_GT(more.steps, 3);
+  EXPECT_EQ(SolverModel::load(pos.out / "model").config().depth, c0.depth + 1);
+}
+
 TEST(Trainer, LogStateExportResumeAndDeterminism) {
   const fs::path a = test::temp_dir("trainer_a"), b = test::temp_dir("trainer_b");
   const TrainSummary s = run_training(tiny_options(a));

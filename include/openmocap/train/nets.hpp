@@ -13,6 +13,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "openmocap/solver/model_config.hpp"
@@ -59,9 +60,11 @@ MarkerTokens marker_tokens(torch::nn::Linear& embed_in, torch::nn::Linear& embed
 /// Every parameter of `m` into `a` as float32, keyed prefix + parameter path.
 void add_module_weights(NpzArchive& a, const std::string& prefix, const torch::nn::Module& m);
 /// The reverse; throws omc::Error naming `npz_file` and the key when one is
-/// missing or has the wrong shape.
+/// missing or has the wrong shape. Parameters whose path `keep` accepts are
+/// left as they are (not read).
 void load_module_weights(const NpzArchive& a, const std::string& prefix, torch::nn::Module& m,
-                         const std::string& npz_file);
+                         const std::string& npz_file,
+                         const std::function<bool(const std::string& path)>& keep = {});
 
 /// Position solver. Tokens: per marker embed(position) + marker_id[k], or
 /// occluded_token + marker_id[k] when the marker is not visible; then J
@@ -220,5 +223,14 @@ NpzArchive export_weights(const SolverNets& nets);
 void save_model(const std::filesystem::path& dir, const SolverNets& nets, ModelCard card);
 /// Reads a model directory back into networks (to resume training).
 SolverNets load_model(const std::filesystem::path& dir, ModelCard* card = nullptr);
+/// The model in `dir` with more attention blocks: `grown` is its
+/// architecture with a larger depth and / or rot_depth (all else equal). The
+/// init's blocks and every other weight are loaded; the new blocks go after
+/// them, before the final LayerNorm, with their output Linears (proj, fc2)
+/// zero, so each starts as the identity and the grown nets compute exactly
+/// what the init's did (then training uses the added capacity: the first
+/// step's gradient reaches proj and fc2, and through them the rest).
+/// Throws omc::Error when `grown` differs otherwise or has fewer blocks.
+SolverNets load_grown_model(const std::filesystem::path& dir, const SolverConfig& grown);
 
 }  // namespace omc::train

@@ -45,6 +45,11 @@ struct TrainOptions {
   /// `use_joint_tokens`, `rotation_relative`) instead of the init's, the position net still
   /// loaded; e.g. a deeper rotation net on a trained, frozen position net.
   bool fresh_rotation = false;
+  /// With `init`: this many attention blocks appended to each net the stage
+  /// trains (position: the position net, rotation: the rotation net, both:
+  /// both), starting as the identity (train::load_grown_model), so a trained
+  /// model gains capacity without starting again from scratch.
+  int grow_blocks = 0;
 
   /// openmocap (the solver) | denoiser | no-chain | coupled |
   /// neighbour-fill: the learned baselines and ablations
