@@ -53,14 +53,20 @@ def main():
         fail("usage: merge-nets.py POSITION_DIR ROTATION_DIR OUT_DIR")
     pos_dir, rot_dir, out_dir = sys.argv[1:]
     pos_card, rot_card = load_card(pos_dir), load_card(rot_dir)
-    if pos_card.get("architecture") != rot_card.get("architecture"):
-        fail(f"{pos_dir} and {rot_dir} have different architectures (model.json 'architecture')")
+    # The nets may differ in depth (openmocap train --grow-blocks): the position
+    # net's from POSITION_DIR, the rotation net's from ROTATION_DIR.
+    pos_arch, rot_arch = dict(pos_card.get("architecture", {})), dict(rot_card.get("architecture", {}))
+    if {**pos_arch, "rot_depth": None} != {**rot_arch, "depth": pos_arch.get("depth"), "rot_depth": None}:
+        fail(f"{pos_dir} and {rot_dir} have different architectures (model.json 'architecture'; "
+             "only depth and rot_depth may differ)")
     pos_path, pos = members(pos_dir)
     rot_path, rot = members(rot_dir)
     pos_names = {n for n in pos.namelist() if not n.startswith("rotation.")}
     rot_names = {n for n in rot.namelist() if n.startswith("rotation.")}
     want_rot = {n for n in pos.namelist() if n.startswith("rotation.")}
-    if rot_names != want_rot:
+    def outside_blocks(names):
+        return {n for n in names if not n.startswith("rotation.blocks.")}
+    if outside_blocks(rot_names) != outside_blocks(want_rot):
         fail(f"{rot_path}: its rotation net's arrays differ from those of {pos_path}")
     for n in pos_names & set(rot.namelist()):
         if not n.startswith("position.") and pos.read(n) != rot.read(n):
@@ -75,6 +81,7 @@ def main():
                            compress_type=zipfile.ZIP_DEFLATED)
     os.replace(tmp, os.path.join(out_dir, "model.npz"))
     card = rot_card
+    card["architecture"]["depth"] = pos_arch.get("depth")
     extra = card.setdefault("extra", {})
     extra["merged"] = {
         "position_net": net_record(pos_dir, pos_card, training_time_s=pos_card.get("training_time_s", 0)),
@@ -90,7 +97,13 @@ def main():
     card.pop("segment_refine_calibration", None)
     # A card's training_time_s is its own run's (extra.init holds the lineage's).
     # Both runs started from the same init, so the merged run's own time is the sum.
-    if pos_card.get("extra", {}).get("init") != rot_card.get("extra", {}).get("init"):
+    def init_model(c):
+        """The init model's record, without what describes the run that started from it."""
+        init = c.get("extra", {}).get("init")
+        if isinstance(init, dict):
+            init = {k: v for k, v in init.items() if k not in ("fresh_rotation", "grown_blocks")}
+        return init
+    if init_model(pos_card) != init_model(rot_card):
         print("merge-nets: warning: the two runs have different inits; the card keeps the rotation run's lineage",
               file=sys.stderr)
     card["training_time_s"] = rot_card.get("training_time_s", 0) + pos_card.get("training_time_s", 0)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 
 #include "openmocap/core/error.hpp"
@@ -105,6 +106,30 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   const NpzArchive wp = read_npz(pos.out / "model" / "model.npz");
   EXPECT_EQ(w0.at("rotation.head.weight").data, wp.at("rotation.head.weight").data);
   EXPECT_NE(w0.at("position.joint_head.weight").data, wp.at("position.joint_head.weight").data);
+  // scripts/merge-nets.py pairs nets of different depths: the position net
+  // (and its depth) of one, the rotation net (and rot_depth) of the other.
+  const fs::path merged = test::temp_dir("trainer_grow_merged");
+  const std::string merge = "python3 " + (test::source_dir() / "scripts" / "merge-nets.py").string() + " " +
+                            (pos.out / "model").string() + " " + (rot.out / "model").string() + " " +
+                            merged.string() + " > /dev/null";
+  ASSERT_EQ(std::system(merge.c_str()), 0) << merge;
+  const SolverModel mm = SolverModel::load(merged);
+  EXPECT_EQ(mm.config().depth, c0.depth + 1);
+  EXPECT_EQ(mm.config().rot_depth, c0.rot_depth + 2);
+  const NpzArchive wm = read_npz(merged / "model.npz");
+  EXPECT_EQ(wm.at("position.joint_head.weight").data, wp.at("position.joint_head.weight").data);
+  EXPECT_EQ(wm.at("rotation.head.weight").data, wr.at("rotation.head.weight").data);
+  // A width change is not a depth change: refused, nothing written.
+  TrainOptions other = tiny_options(test::temp_dir("trainer_grow_other"));
+  other.width = 8;
+  run_training(other);
+  const fs::path refused = test::temp_dir("trainer_grow_refused");
+  const std::string bad = "python3 " + (test::source_dir() / "scripts" / "merge-nets.py").string() + " " +
+                          (other.out / "model").string() + " " + (rot.out / "model").string() + " " +
+                          refused.string() + " 2> /dev/null";
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_FALSE(fs::exists(refused / "model.npz"));
+
   // Resuming the grown run keeps its architecture (it does not grow again).
   pos.resume = true;
   const TrainSummary more = run_training(pos);
