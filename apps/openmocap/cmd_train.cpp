@@ -78,6 +78,9 @@ Runner register_train(CLI::App& app) {
                   "With --init: append this many attention blocks to each net the stage trains, each "
                   "starting as the identity (a deeper model that begins where the init ends)")
       ->check(CLI::NonNegativeNumber);
+  sub->add_option("--rot-dropout", o.rot_dropout,
+                  "Residual dropout in the rotation net's blocks while training (0: off; pass it again on --resume)")
+      ->check(CLI::Range(0.0, 0.95));
   sub->add_option("--arch", o.arch,
                   "openmocap (the solver), denoiser (Holden 2018 MLP), no-chain or coupled (ablations), "
                   "neighbour-fill (the denoiser MLP on markers completed by the neighbour fill); "

@@ -37,8 +37,17 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
   auto q = t[0], k = t[1], v = t[2];
   auto att = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(d))), -1);
   auto o = torch::matmul(att, v).transpose(1, 2).reshape({B, T, W});
-  auto y = x + proj(o);
-  return y + fc2(torch::gelu(fc1(norm2(y)), "tanh"));
+  if (dropout <= 0 || !is_training()) {
+    auto y = x + proj(o);
+    return y + fc2(torch::gelu(fc1(norm2(y)), "tanh"));
+  }
+  auto y = x + torch::dropout(proj(o), dropout, true);
+  return y + torch::dropout(fc2(torch::gelu(fc1(norm2(y)), "tanh")), dropout, true);
+}
+
+void set_block_dropout(nn::ModuleList& blocks, double p) {
+  if (!(p >= 0 && p < 1)) throw Error(fmt::format("dropout must be in [0, 1), got {}", p));
+  for (const auto& m : *blocks) m->as<BlockImpl>()->dropout = p;
 }
 
 nn::ModuleList make_blocks(const SolverConfig& c, int depth) {

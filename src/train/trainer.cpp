@@ -143,6 +143,7 @@ class SolverStrategy : public train::ArchStrategy {
       b.load_from((o.out / kCkptRotation).string());
       nets_.rotation->load(b);
     }
+    train::set_block_dropout(nets_.rotation->blocks, o.rot_dropout);
     train_pos_ = o.stage != "rotation";
     train_rot_ = o.stage != "position";
     for (auto& p : nets_.position->parameters()) p.set_requires_grad(train_pos_);
@@ -561,6 +562,7 @@ TrainSummary run_training(const TrainOptions& o) {
                            {"rest_joints", rest_joints}});
     if (!o.shard_transform_info.is_null()) card.extra["shard_transform"] = o.shard_transform_info;
     if (!lineage.is_null()) card.extra["init"] = lineage;
+    if (o.rot_dropout > 0) card.extra["rot_dropout"] = o.rot_dropout;
     return card;
   };
 

@@ -420,6 +420,30 @@ TEST(ModelFiles, SaveLoadRoundTripAndEigenLoad) {
   EXPECT_EQ(model.num_joints(), 6);
 }
 
+TEST(RotationNet, ResidualDropoutOnlyWhileTraining) {
+  torch::NoGradGuard ng;
+  auto cfg = small_config(12, 6, 16, 1, 2);
+  torch::manual_seed(5);
+  auto nets = train::make_nets(cfg);
+  perturb(nets);
+  auto markers = torch::randn({3, 12, 3}), joints = torch::randn({3, 6, 3});
+  nets.rotation->eval();
+  const auto plain = nets.rotation->forward(markers, joints);
+  train::set_block_dropout(nets.rotation->blocks, 0.3);
+  for (const auto& m : *nets.rotation->blocks) EXPECT_EQ(m->as<train::BlockImpl>()->dropout, 0.3);
+  // Inference never drops: the same output as without dropout.
+  EXPECT_EQ(max_abs(nets.rotation->forward(markers, joints), plain), 0.0);
+  nets.rotation->train();
+  const auto a = nets.rotation->forward(markers, joints), b = nets.rotation->forward(markers, joints);
+  EXPECT_GT(max_abs(a, plain), 1e-4);
+  EXPECT_GT(max_abs(a, b), 1e-4);
+  // Without dropout, training mode is deterministic again.
+  train::set_block_dropout(nets.rotation->blocks, 0.0);
+  EXPECT_EQ(max_abs(nets.rotation->forward(markers, joints), plain), 0.0);
+  EXPECT_THROW(train::set_block_dropout(nets.rotation->blocks, 1.0), Error);
+  EXPECT_THROW(train::set_block_dropout(nets.rotation->blocks, -0.1), Error);
+}
+
 TEST(ModelFiles, GrownModelStartsAsTheInitAndThenLearns) {
   auto cfg = small_config(12, 6, 16, 1, 2);
   auto nets = train::make_nets(cfg);

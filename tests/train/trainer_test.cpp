@@ -94,6 +94,18 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   EXPECT_NE(w0.at("rotation.head.weight").data, wr.at("rotation.head.weight").data);
   EXPECT_TRUE(wr.count("rotation.blocks." + std::to_string(c0.rot_depth + 1) + ".proj.weight"));
   EXPECT_EQ(load_json(rot.out / "model" / "model.json")["extra"]["init"].value("grown_blocks", 0), 2);
+  EXPECT_FALSE(load_json(rot.out / "model" / "model.json")["extra"].contains("rot_dropout"));
+  // The rotation net's residual dropout is recorded (training-only: the
+  // architecture and the weights' names are the same).
+  TrainOptions drop = rot;
+  drop.out = test::temp_dir("trainer_grow_drop");
+  drop.rot_dropout = 0.2;
+  run_training(drop);
+  EXPECT_DOUBLE_EQ(load_json(drop.out / "model" / "model.json")["extra"].value("rot_dropout", 0.0), 0.2);
+  EXPECT_EQ(SolverModel::load(drop.out / "model").config().rot_depth, cr.rot_depth);
+  drop.out = test::temp_dir("trainer_grow_drop_bad");
+  drop.rot_dropout = 1.0;
+  EXPECT_THROW(run_training(drop), Error);
 
   TrainOptions pos = rot;
   pos.out = test::temp_dir("trainer_grow_pos");

@@ -35,8 +35,15 @@ struct BlockImpl : torch::nn::Module {
   torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr};
   torch::nn::Linear qkv{nullptr}, proj{nullptr}, fc1{nullptr}, fc2{nullptr};
   int heads;
+  /// Dropout on the two residual branches (attention and MLP outputs) while
+  /// training; inference (and the Eigen path) never drops. Training-only, so
+  /// not part of SolverConfig or the weights.
+  double dropout = 0.0;
 };
 TORCH_MODULE(Block);
+
+/// Sets BlockImpl::dropout of every block in `blocks`.
+void set_block_dropout(torch::nn::ModuleList& blocks, double p);
 
 // ---- building blocks shared by the solver and the baselines (baseline_nets.hpp) ----
 

@@ -96,6 +96,11 @@ struct TrainOptions {
   double time_budget_min = 0;  ///< stop gracefully and save (0: none)
   double w_vis = 0.25;         ///< weight of the clean visible marker term
   double w_rot = 1.0;          ///< weight of the rotation loss in stage both
+  /// Residual dropout in the rotation net's blocks while training (0: off).
+  /// Training-only (pass it again on --resume); the rotation net memorises
+  /// the training motions' hand rotations (docs/RESULTS.md), which this
+  /// counters.
+  double rot_dropout = 0.0;
   std::uint64_t seed = 0;
   int threads = 0;             ///< torch intra-op and OpenBLAS threads (0: keep their defaults)
 
