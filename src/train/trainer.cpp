@@ -271,6 +271,8 @@ TrainSummary run_training(const TrainOptions& o) {
   const auto t_start = clock::now();
   train::check_arch(o.arch, "train");
   const bool solver = o.arch == "openmocap";
+  if (!solver && (o.grow_blocks != 0 || o.rot_dropout != 0))
+    throw Error("train: --grow-blocks and --rot-dropout are for --arch openmocap (the solver), not " + o.arch);
   if (o.data.empty()) throw Error("train: no --data folder");
   if (o.out.empty()) throw Error("train: no --out folder");
   if (solver && o.stage != "position" && o.stage != "rotation" && o.stage != "both")

@@ -106,6 +106,10 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   drop.out = test::temp_dir("trainer_grow_drop_bad");
   drop.rot_dropout = 1.0;
   EXPECT_THROW(run_training(drop), Error);
+  // Not silently ignored by the baselines.
+  drop.rot_dropout = 0.1;
+  drop.arch = "denoiser";
+  EXPECT_THROW(run_training(drop), Error);
 
   TrainOptions pos = rot;
   pos.out = test::temp_dir("trainer_grow_pos");
