@@ -4,7 +4,8 @@
 # Usage: scripts/install-deps.sh [--with-optional]   (root or sudo)
 set -euo pipefail
 
-# Needed by the core build (io, skeleton, body, markers, CLI, tests).
+# Needed by the core build (io, skeleton, body, markers, CLI, tests; python3
+# for scripts/merge-nets.py, which a trainer test runs).
 required=(
   build-essential cmake ninja-build pkg-config ccache git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev zlib1g-dev
@@ -12,6 +13,7 @@ required=(
   libembree-dev libceres-dev libtinygltf-dev libssl-dev
   libtorch-dev libopenblas0-pthread
   clang-14 libclang-rt-14-dev
+  python3
 )
 
 # The viewer page (cmake/Viewer.cmake bundles web/viewer with npm and esbuild)
