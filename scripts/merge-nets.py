@@ -55,8 +55,10 @@ def main():
     pos_card, rot_card = load_card(pos_dir), load_card(rot_dir)
     # The nets may differ in depth (openmocap train --grow-blocks): the position
     # net's from POSITION_DIR, the rotation net's from ROTATION_DIR.
-    pos_arch, rot_arch = dict(pos_card.get("architecture", {})), dict(rot_card.get("architecture", {}))
-    if {**pos_arch, "rot_depth": None} != {**rot_arch, "depth": pos_arch.get("depth"), "rot_depth": None}:
+    pos_arch, rot_arch = pos_card.get("architecture", {}), rot_card.get("architecture", {})
+    def without_depths(arch):
+        return {k: v for k, v in arch.items() if k not in ("depth", "rot_depth")}
+    if without_depths(pos_arch) != without_depths(rot_arch):
         fail(f"{pos_dir} and {rot_dir} have different architectures (model.json 'architecture'; "
              "only depth and rot_depth may differ)")
     pos_path, pos = members(pos_dir)

@@ -126,7 +126,6 @@ class SolverStrategy : public train::ArchStrategy {
       nets_ = train::make_nets(config_);
     } else if (o.grow_blocks > 0) {
       nets_ = train::load_grown_model(o.init, config_);
-      nets_.config = config_;
     } else if (o.fresh_rotation) {
       nets_ = train::make_nets(config_);
       const std::string npz = model_weights_path(o.init).string();

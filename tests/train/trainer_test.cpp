@@ -75,6 +75,17 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   run_training(tiny_options(a));
   const SolverConfig c0 = SolverModel::load(a / "model").config();
   const NpzArchive w0 = read_npz(a / "model" / "model.npz");
+  // The net a stage trains moved; the other is the init's, bit for bit.
+  auto expect_only_trained = [&](const NpzArchive& w, const std::string& frozen, const std::string& trained) {
+    EXPECT_EQ(w0.at(frozen).data, w.at(frozen).data) << frozen;
+    EXPECT_NE(w0.at(trained).data, w.at(trained).data) << trained;
+  };
+  auto merge_nets = [](const fs::path& pos_model, const fs::path& rot_model, const fs::path& out) {
+    const std::string command = "python3 " + (test::source_dir() / "scripts" / "merge-nets.py").string() + " " +
+                                pos_model.string() + " " + rot_model.string() + " " + out.string() +
+                                " > /dev/null 2>&1";
+    return std::system(command.c_str());
+  };
 
   TrainOptions rot = tiny_options(test::temp_dir("trainer_grow_rot"));
   rot.stage = "rotation";
@@ -90,8 +101,7 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   EXPECT_EQ(cr.rot_depth, c0.rot_depth + 2);
   EXPECT_EQ(cr.depth, c0.depth);
   const NpzArchive wr = read_npz(rot.out / "model" / "model.npz");
-  EXPECT_EQ(w0.at("position.joint_head.weight").data, wr.at("position.joint_head.weight").data);
-  EXPECT_NE(w0.at("rotation.head.weight").data, wr.at("rotation.head.weight").data);
+  expect_only_trained(wr, "position.joint_head.weight", "rotation.head.weight");
   EXPECT_TRUE(wr.count("rotation.blocks." + std::to_string(c0.rot_depth + 1) + ".proj.weight"));
   EXPECT_EQ(load_json(rot.out / "model" / "model.json")["extra"]["init"].value("grown_blocks", 0), 2);
   EXPECT_FALSE(load_json(rot.out / "model" / "model.json")["extra"].contains("rot_dropout"));
@@ -120,15 +130,11 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   EXPECT_EQ(cp.depth, c0.depth + 1);
   EXPECT_EQ(cp.rot_depth, c0.rot_depth);
   const NpzArchive wp = read_npz(pos.out / "model" / "model.npz");
-  EXPECT_EQ(w0.at("rotation.head.weight").data, wp.at("rotation.head.weight").data);
-  EXPECT_NE(w0.at("position.joint_head.weight").data, wp.at("position.joint_head.weight").data);
+  expect_only_trained(wp, "rotation.head.weight", "position.joint_head.weight");
   // scripts/merge-nets.py pairs nets of different depths: the position net
   // (and its depth) of one, the rotation net (and rot_depth) of the other.
   const fs::path merged = test::temp_dir("trainer_grow_merged");
-  const std::string merge = "python3 " + (test::source_dir() / "scripts" / "merge-nets.py").string() + " " +
-                            (pos.out / "model").string() + " " + (rot.out / "model").string() + " " +
-                            merged.string() + " > /dev/null";
-  ASSERT_EQ(std::system(merge.c_str()), 0) << merge;
+  ASSERT_EQ(merge_nets(pos.out / "model", rot.out / "model", merged), 0);
   const SolverModel mm = SolverModel::load(merged);
   EXPECT_EQ(mm.config().depth, c0.depth + 1);
   EXPECT_EQ(mm.config().rot_depth, c0.rot_depth + 2);
@@ -140,10 +146,7 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   other.width = 8;
   run_training(other);
   const fs::path refused = test::temp_dir("trainer_grow_refused");
-  const std::string bad = "python3 " + (test::source_dir() / "scripts" / "merge-nets.py").string() + " " +
-                          (other.out / "model").string() + " " + (rot.out / "model").string() + " " +
-                          refused.string() + " 2> /dev/null";
-  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_NE(merge_nets(other.out / "model", rot.out / "model", refused), 0);
   EXPECT_FALSE(fs::exists(refused / "model.npz"));
 
   // Resuming the grown run keeps its architecture (it does not grow again).
