@@ -35,7 +35,7 @@ Runner register_synth(CLI::App& app) {
                           reference;
   static int shapes = 1, max_frames = 0;
   static std::uint64_t seed = 0;
-  static double jitter = SynthOptions{}.jitter_m, gap_fraction = 0.0, gap_mean = 30.0;
+  static double jitter = SynthOptions{}.jitter_m, gap_fraction = 0.0, gap_mean = 30.0, pose_jitter = 0.0;
   static double occlusion_sigma = CorruptionOptions{}.occlusion_sigma, shift_sigma = CorruptionOptions{}.shift_sigma;
   static double val_fraction = SplitOptions{}.val_fraction, test_fraction = SplitOptions{}.test_fraction;
   static int min_cameras = VisibilityOptions{}.min_cameras;
@@ -54,6 +54,10 @@ Runner register_synth(CLI::App& app) {
   sub->add_option("--shard", shard, "i/N: write only the shards with index % N == i");
   sub->add_option("--reference", reference, "Occlusion statistics JSON (openmocap stats --json): report KL");
   sub->add_option("--jitter", jitter, "Marker placement jitter (m, per body)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--pose-jitter", pose_jitter,
+                  "New poses for the train split: each moving joint turned by a smooth random offset of this "
+                  "standard deviation per axis (deg; 0 = off; val/test keep the captured motion)")
+      ->check(CLI::Range(0.0, 90.0));
   sub->add_option("--occlusion-sigma", occlusion_sigma, "Random occlusion sigma (0 = off)")->check(CLI::NonNegativeNumber);
   sub->add_option("--shift-sigma", shift_sigma, "Shift noise sigma (0 = off)")->check(CLI::NonNegativeNumber);
   sub->add_option("--gap-fraction", gap_fraction, "Extra long random gaps: fraction of frames (0 = off)")
@@ -83,6 +87,7 @@ Runner register_synth(CLI::App& app) {
     o.splits.val_fraction = val_fraction;
     o.splits.test_fraction = test_fraction;
     o.jitter_m = jitter;
+    o.pose_jitter.amplitude_deg = pose_jitter;
     o.corruption.occlusion_sigma = occlusion_sigma;
     o.corruption.shift_sigma = shift_sigma;
     o.corruption.gap_fraction = gap_fraction;

@@ -163,6 +163,12 @@ Json synth_settings_json(const SynthOptions& o) {
           {"test_fraction", o.splits.test_fraction},
           {"split_seed", o.splits.split_seed},
           {"marker_jitter_m", o.jitter_m},
+          {"pose_jitter",
+           {{"amplitude_deg", o.pose_jitter.amplitude_deg},
+            {"min_period_s", o.pose_jitter.min_period_s},
+            {"max_period_s", o.pose_jitter.max_period_s},
+            {"components", o.pose_jitter.components},
+            {"splits", "train"}}},
           {"corruption",
            {{"occlusion_sigma", c.occlusion_sigma},
             {"shift_sigma", c.shift_sigma},
@@ -334,7 +340,13 @@ SynthSummary run_synth(const SynthOptions& o) {
         const BodyInstance& body = *bodies[ps.body].instance;
         const auto& markers = bodies[ps.body].markers;
         RetargetSummary rs;
-        const Motion rm = retarget_onto_body(mf, body, &rs);
+        Motion rm = retarget_onto_body(mf, body, &rs);
+        const bool jittered = o.pose_jitter.amplitude_deg > 0 && ps.split == "train";
+        if (jittered) {
+          PoseJitterOptions pj = o.pose_jitter;
+          pj.seed = stable_hash("pose/" + ps.file, o.seed);
+          rm = jitter_pose(rm, pj);
+        }
         const int F = rm.frames, K = static_cast<int>(markers.size()), J = body.joint_count();
         Shard s;
         s.allocate(F, K, J);
@@ -401,6 +413,7 @@ SynthSummary run_synth(const SynthOptions& o) {
                   {"split", ps.split},
                   {"seed", o.seed},
                   {"corruption_seed", co.seed},
+                  {"pose_jitter_deg", jittered ? o.pose_jitter.amplitude_deg : 0.0},
                   {"retarget", {{"root_scale", rs.root_scale}, {"ground_shift_m", rs.ground_shift}}},
                   {"generator", settings}};
         write_shard(o.out / ps.file, s, o.compress);

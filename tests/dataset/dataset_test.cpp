@@ -3,6 +3,8 @@
 // and the generator on a tiny procedural run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <set>
 
@@ -247,6 +249,59 @@ TEST(Synth, TinyProceduralRunWritesReadableShards) {
   Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> R(&sh.J_R[9 * 5]);
   EXPECT_NEAR((R * R.transpose() - Eigen::Matrix3f::Identity()).norm(), 0.f, 1e-5f);
   EXPECT_EQ(sh.meta["take"], "131_03");
+}
+
+TEST(Synth, PoseJitterChangesTrainShardsOnly) {
+  OMC_REQUIRE_DATA();
+  // Two takes: with a test fraction, one is test and one is train.
+  auto run = [](double pose_jitter_deg, const std::string& name) {
+    SynthOptions o;
+    o.motions = {test::data_path("motions/cmu/131_03.bvh"), test::data_path("motions/cmu/02_01.bvh")};
+    o.out = test::temp_dir(name);
+    o.body = BodyKind::Procedural;
+    o.max_frames = 12;
+    o.progress = false;
+    o.raycaster = RaycasterKind::BruteForce;
+    o.seed = 3;
+    o.pose_jitter.amplitude_deg = pose_jitter_deg;
+    run_synth(o);
+    return ShardReader(o.out);
+  };
+  const ShardReader plain = run(0, "synth_pose_plain"), jittered = run(15, "synth_pose_jitter");
+  ASSERT_EQ(plain.size(), 2);
+  ASSERT_EQ(jittered.size(), 2);
+  ASSERT_EQ(jittered.split("train").size(), 1u);
+  ASSERT_EQ(jittered.split("test").size(), 1u);
+  EXPECT_EQ(jittered.manifest()["settings"]["pose_jitter"]["amplitude_deg"], 15.0);
+  for (const std::string split : {"train", "test"}) {
+    const Shard a = plain.load(plain.split(split).at(0)), b = jittered.load(jittered.split(split).at(0));
+    ASSERT_EQ(a.J_local.size(), b.J_local.size());
+    ASSERT_EQ(a.M.size(), b.M.size());
+    double rot = 0, marker = 0;
+    for (size_t i = 0; i < a.J_local.size(); ++i) rot = std::max(rot, double(std::abs(a.J_local[i] - b.J_local[i])));
+    for (size_t i = 0; i < a.M.size(); ++i) marker = std::max(marker, double(std::abs(a.M[i] - b.M[i])));
+    if (split == "train") {
+      EXPECT_GT(rot, 0.01) << "train shard not jittered";
+      EXPECT_GT(marker, 0.005) << "markers do not follow the jittered pose";
+      EXPECT_EQ(b.meta["pose_jitter_deg"], 15.0);
+    } else {
+      EXPECT_EQ(rot, 0.0) << "test shard changed";
+      EXPECT_EQ(marker, 0.0);
+      EXPECT_EQ(b.meta["pose_jitter_deg"], 0.0);
+    }
+    // Joints that never move in the take stay as they are (the CMU hip joints).
+    const int J = a.joints;
+    for (int j = 1; j < J; ++j) {
+      bool moves = false;
+      for (int f = 1; f < a.frames && !moves; ++f)
+        for (int c = 0; c < 4; ++c)
+          moves |= std::abs(a.J_local[(size_t(f) * J + j) * 4 + c] - a.J_local[size_t(j) * 4 + c]) > 1e-6f;
+      if (moves) continue;
+      for (int f = 0; f < a.frames; ++f)
+        for (int c = 0; c < 4; ++c)
+          EXPECT_EQ(a.J_local[(size_t(f) * J + j) * 4 + c], b.J_local[(size_t(f) * J + j) * 4 + c]) << a.joint_names[j];
+    }
+  }
 }
 
 TEST(Synth, NanInMotionNamesTheFrame) {

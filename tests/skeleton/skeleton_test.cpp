@@ -1,11 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <random>
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/rotation.hpp"
 #include "openmocap/skeleton/joint_names.hpp"
 #include "openmocap/skeleton/kinematics.hpp"
+#include "openmocap/skeleton/pose_jitter.hpp"
 #include "openmocap/skeleton/retarget.hpp"
 
 namespace omc {
@@ -126,6 +130,83 @@ TEST(Retarget, GroundsFeetOnTheTargetFloor) {
   EXPECT_NEAR(out.root_positions[0].z(), 1.0, 1e-9);
   // Without the option the path is unchanged.
   EXPECT_NEAR(retarget(m, src, dst).root_positions[0].z(), 0.9, 1e-12);
+}
+
+// 4 joints at 120 fps for 10 s: the root and the knee move, the hip (joint 1)
+// never does, the ankle (3) only by 0.2 deg (under the moving threshold).
+Motion walk_like_motion() {
+  Motion m = Motion::identity(1200, 4, 120.0);
+  for (int f = 0; f < m.frames; ++f) {
+    const double t = f / m.fps;
+    m.rotation(f, 0) = Quat(Eigen::AngleAxisd(0.3 * std::sin(t), Vec3::UnitZ()));
+    m.rotation(f, 2) = Quat(Eigen::AngleAxisd(0.5 + 0.4 * std::sin(2 * t), Vec3::UnitX()));
+    m.rotation(f, 3) = Quat(Eigen::AngleAxisd(0.2 * M_PI / 180 * std::sin(t), Vec3::UnitY()));
+    m.root_positions[f] = Vec3(t, 0, 0.9);
+  }
+  return m;
+}
+
+TEST(PoseJitter, TurnsOnlyMovingNonRootJointsBySmoothOffsetsOfTheGivenSize) {
+  const Motion m = walk_like_motion();
+  PoseJitterOptions o;
+  o.amplitude_deg = 10;
+  o.seed = 7;
+  const Motion j = jitter_pose(m, o);
+  ASSERT_EQ(j.frames, m.frames);
+  ASSERT_EQ(j.joints, m.joints);
+  double sum_sq = 0, max_step = 0;
+  for (int f = 0; f < m.frames; ++f) {
+    EXPECT_EQ(j.root_positions[f], m.root_positions[f]);
+    EXPECT_LT(j.rotation(f, 0).angularDistance(m.rotation(f, 0)), 1e-12);  // root
+    EXPECT_LT(j.rotation(f, 1).angularDistance(m.rotation(f, 1)), 1e-12);  // never moves
+    EXPECT_LT(j.rotation(f, 3).angularDistance(m.rotation(f, 3)), 1e-12);  // under the threshold
+    EXPECT_NEAR(j.rotation(f, 2).norm(), 1.0, 1e-12);
+    // The offset is the knee's own-frame rotation m^-1 * j.
+    const Eigen::AngleAxisd offset(m.rotation(f, 2).conjugate() * j.rotation(f, 2));
+    const Vec3 v = offset.angle() * offset.axis();
+    sum_sq += v.squaredNorm();
+    if (f > 0) {
+      const Eigen::AngleAxisd prev(m.rotation(f - 1, 2).conjugate() * j.rotation(f - 1, 2));
+      max_step = std::max(max_step, (v - prev.angle() * prev.axis()).norm());
+    }
+  }
+  // Per-axis standard deviation 10 deg: RMS of the 3-vector sqrt(3) * 10 deg,
+  // within what 3 random sinusoids per axis spread over 10 s.
+  const double rms_deg = std::sqrt(sum_sq / m.frames) * 180 / M_PI;
+  EXPECT_GT(rms_deg, 0.4 * std::sqrt(3.0) * 10);
+  EXPECT_LT(rms_deg, 1.6 * std::sqrt(3.0) * 10);
+  // Periods of at least 1 s: at 120 fps a frame moves the offset by at most
+  // |d v / d t| / fps <= sqrt(3) * scale * 3 * 2 pi / 1 s / 120.
+  const double scale = 10 * M_PI / 180 * std::sqrt(2.0 / 3);
+  EXPECT_LT(max_step, std::sqrt(3.0) * scale * 3 * 2 * M_PI / 120.0 + 1e-9);
+  EXPECT_GT(max_step, 0.0);
+
+  // Deterministic in the seed; another seed, other offsets.
+  EXPECT_LT(jitter_pose(m, o).rotation(600, 2).angularDistance(j.rotation(600, 2)), 1e-15);
+  o.seed = 8;
+  EXPECT_GT(jitter_pose(m, o).rotation(600, 2).angularDistance(j.rotation(600, 2)), 1e-6);
+  // The root only when asked.
+  o.jitter_root = true;
+  EXPECT_GT(jitter_pose(m, o).rotation(600, 0).angularDistance(m.rotation(600, 0)), 1e-6);
+}
+
+TEST(PoseJitter, ZeroAmplitudeIsTheMotionAndBadOptionsAreErrors) {
+  const Motion m = walk_like_motion();
+  PoseJitterOptions o;
+  const Motion same = jitter_pose(m, o);
+  for (size_t i = 0; i < m.local_rotations.size(); ++i)
+    EXPECT_EQ(same.local_rotations[i].coeffs(), m.local_rotations[i].coeffs());
+  o.amplitude_deg = -1;
+  EXPECT_THROW(jitter_pose(m, o), Error);
+  o.amplitude_deg = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(jitter_pose(m, o), Error);
+  o.amplitude_deg = 5;
+  o.min_period_s = 0;
+  EXPECT_THROW(jitter_pose(m, o), Error);
+  o.min_period_s = 5, o.max_period_s = 2;
+  EXPECT_THROW(jitter_pose(m, o), Error);
+  o.min_period_s = 1, o.components = 0;
+  EXPECT_THROW(jitter_pose(m, o), Error);
 }
 
 }  // namespace

@@ -4,7 +4,8 @@
 // markers it sees, corruption is added on top, and one shard is written per
 // motion x body (x layout x rig). Per shard:
 //   read_motion -> first `max_frames` capture frames -> NaN check ->
-//   retarget onto the body (feet grounded) -> per frame: FK, skinning,
+//   retarget onto the body (feet grounded) -> pose jitter (train split,
+//   optional) -> per frame: FK, skinning,
 //   marker skinning, ray caster refit, visibility -> corrupt_markers
 //   (random occlusion, optional long gaps, shift) -> write_shard.
 // Work is parallel over motions (each motion's shards in one task), with one
@@ -25,6 +26,7 @@
 #include "openmocap/dataset/manifest.hpp"
 #include "openmocap/dataset/shard.hpp"
 #include "openmocap/io/motion_file.hpp"
+#include "openmocap/skeleton/pose_jitter.hpp"
 #include "openmocap/skeleton/retarget.hpp"
 
 namespace omc {
@@ -63,6 +65,11 @@ struct SynthOptions {
   /// Marker placement jitter (m, tangential): one marker configuration per
   /// body, seeded by (seed, body id).
   double jitter_m = 0.005;
+  /// New poses for the train split (skeleton/pose_jitter.hpp); off by
+  /// default. Val and test shards keep the captured motion, so that their
+  /// scores stay comparable with data made without it. `seed` is replaced
+  /// per shard by stable_hash("pose/" + shard file, seed).
+  PoseJitterOptions pose_jitter;
   /// Corruption on top of the rays; `seed` is replaced per shard by
   /// stable_hash(shard file, seed).
   CorruptionOptions corruption;
