@@ -382,7 +382,9 @@ TrainSummary run_training(const TrainOptions& o) {
                            {"rig", settings.value("rig_name", settings.value("rig", std::string()))},
                            {"shapes_per_split", settings.value("shapes_per_split", 0)},
                            {"max_frames", settings.value("max_frames", 0)},
-                           {"corruption", settings.value("corruption", Json::object())}});
+                           {"corruption", settings.value("corruption", Json::object())},
+                           // synth --pose-jitter (train shards only); {} for data made before it.
+                           {"pose_jitter", settings.value("pose_jitter", Json::object())}});
   }
   if (train.empty()) throw Error("train: no train-split shard found in the --data folders");
   const int K = static_cast<int>(ds.marker_names.size()), J = static_cast<int>(ds.joint_names.size());

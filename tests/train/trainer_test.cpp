@@ -174,6 +174,7 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_TRUE(m.card().metrics.contains("val"));
   EXPECT_EQ(m.card().extra["steps"], 6);
   EXPECT_EQ(m.card().data["train_shards"], 1);
+  EXPECT_EQ(m.card().data["folders"].at(0)["pose_jitter"]["amplitude_deg"], 0.0);
 
   // Same seed, same data, one thread: the same weights.
   run_training(tiny_options(b));
