@@ -41,7 +41,8 @@ struct PoseJitterOptions {
 };
 
 /// `motion` with every moving joint's local rotation offset as described
-/// above; root positions unchanged. Deterministic in (motion size, options).
+/// above; root positions unchanged. The same motion and options give the
+/// same result.
 /// Throws omc::Error for a negative or non-finite amplitude, a period range
 /// that is not 0 < min <= max, components < 1, or fps <= 0 when jittering.
 Motion jitter_pose(const Motion& motion, const PoseJitterOptions& options);
