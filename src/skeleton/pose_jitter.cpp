@@ -8,13 +8,10 @@
 #include <fmt/format.h>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/random.hpp"
 
 namespace omc {
 namespace {
-
-// Uniform [0, 1) from the raw bits: std distributions differ between standard
-// libraries, and a dataset must be the same wherever it is generated.
-double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
 struct Sinusoid {
   double omega = 0, phase = 0;

@@ -37,12 +37,10 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
   auto q = t[0], k = t[1], v = t[2];
   auto att = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(d))), -1);
   auto o = torch::matmul(att, v).transpose(1, 2).reshape({B, T, W});
-  if (dropout <= 0 || !is_training()) {
-    auto y = x + proj(o);
-    return y + fc2(torch::gelu(fc1(norm2(y)), "tanh"));
-  }
-  auto y = x + torch::dropout(proj(o), dropout, true);
-  return y + torch::dropout(fc2(torch::gelu(fc1(norm2(y)), "tanh")), dropout, true);
+  const bool drop = dropout > 0 && is_training();
+  auto branch = [&](const torch::Tensor& t) { return drop ? torch::dropout(t, dropout, true) : t; };
+  auto y = x + branch(proj(o));
+  return y + branch(fc2(torch::gelu(fc1(norm2(y)), "tanh")));
 }
 
 void set_block_dropout(nn::ModuleList& blocks, double p) {

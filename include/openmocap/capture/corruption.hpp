@@ -44,6 +44,8 @@
 #include <string>
 #include <vector>
 
+#include "openmocap/core/random.hpp"  // uniform01, standard_normal, splitmix64
+
 namespace omc {
 
 /// A discrete distribution of gap lengths in frames (length -> weight).
@@ -116,10 +118,5 @@ double expected_clipped_half_normal_mean(double sigma, double clip_sigmas = 2.0)
 /// visible) is the ray-traced mask. Throws omc::Error for bad options.
 CorruptionResult corrupt_markers(int frames, int markers, const Eigen::Vector3f* clean,
                                  const std::uint8_t* visible_in, const CorruptionOptions& options);
-
-/// The deterministic helpers, exposed for tests and other samplers.
-double uniform01(std::mt19937_64& rng);        ///< [0, 1), 53 bits
-double standard_normal(std::mt19937_64& rng);  ///< Box-Muller, 2 uniforms
-std::uint64_t splitmix64(std::uint64_t x);
 
 }  // namespace omc
