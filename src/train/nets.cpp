@@ -33,12 +33,14 @@ BlockImpl::BlockImpl(int W, int h, int hidden) : heads(h) {
 
 torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
   const auto B = x.size(0), T = x.size(1), W = x.size(2), d = W / heads;
-  auto t = qkv(norm1(x)).view({B, T, 3, heads, d}).permute({2, 0, 3, 1, 4});  // [3,B,H,T,d]
-  auto q = t[0], k = t[1], v = t[2];
+  auto qkv_heads = qkv(norm1(x)).view({B, T, 3, heads, d}).permute({2, 0, 3, 1, 4});  // [3,B,H,T,d]
+  auto q = qkv_heads[0], k = qkv_heads[1], v = qkv_heads[2];
   auto att = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(d))), -1);
   auto o = torch::matmul(att, v).transpose(1, 2).reshape({B, T, W});
   const bool drop = dropout > 0 && is_training();
-  auto branch = [&](const torch::Tensor& t) { return drop ? torch::dropout(t, dropout, true) : t; };
+  auto branch = [&](const torch::Tensor& residual) {
+    return drop ? torch::dropout(residual, dropout, true) : residual;
+  };
   auto y = x + branch(proj(o));
   return y + branch(fc2(torch::gelu(fc1(norm2(y)), "tanh")));
 }
