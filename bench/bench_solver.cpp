@@ -163,6 +163,15 @@ void BM_ShippedModelLatency(benchmark::State& state) {
 }
 BENCHMARK(BM_ShippedModelLatency)->Threads(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
+// One rotation-net pass a frame (SolveOptions::mirror_rotation off), against
+// the card's choice above (the shipped card asks for the mirror pass).
+void BM_ShippedModelOneRotationPass(benchmark::State& state) {
+  SolveOptions o;
+  o.mirror_rotation = MirrorRotation::off;
+  run_shipped(state, o);
+}
+BENCHMARK(BM_ShippedModelOneRotationPass)->Arg(1)->Arg(16)->Arg(64)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
 // The same with test-time mirror averaging (SolveOptions::mirror_average:
 // two solves a frame).
 void BM_ShippedModelMirrorAverage(benchmark::State& state) {

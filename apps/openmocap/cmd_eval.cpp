@@ -35,11 +35,16 @@ Runner register_eval(CLI::App& app) {
   sub->add_flag("!--no-progress", o.progress, "No progress bar");
   sub->add_flag("--mirror-average", o.mirror_average,
                 "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
+  static std::string mirror_rotation = "card";
+  sub->add_option("--mirror-rotation", mirror_rotation,
+                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.25x the time): card (as the model card says), on or off")
+      ->check(CLI::IsMember({"card", "on", "off"}));
   static bool no_segment_refine = false;
   sub->add_flag("--no-segment-refine", no_segment_refine,
                 "Score the rotation net's rotations (skip the model card's segment refinement)");
   return [] {
     o.segment_refine = !no_segment_refine;
+    o.mirror_rotation = parse_mirror_rotation(mirror_rotation);
     const std::filesystem::path dir = model.empty() ? default_model_dir() : std::filesystem::path(model);
     if (!std::filesystem::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "eval: no solver model here (model.json + model.npz); train one with "

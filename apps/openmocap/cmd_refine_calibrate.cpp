@@ -40,6 +40,11 @@ Runner register_refine_calibrate(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--min-gain", o.min_gain_deg, "Degrees a joint must gain to be refined")
       ->check(CLI::NonNegativeNumber);
+  static std::string mirror_rotation = "card";
+  sub->add_option("--mirror-rotation", mirror_rotation,
+                  "Calibrate on rotations averaged with the mirror image's (SolveOptions::mirror_rotation): card "
+                  "(as the model card says), on or off; with --write-card the choice is stored as \"mirror_rotation\"")
+      ->check(CLI::IsMember({"card", "on", "off"}));
   sub->add_option("--json", json_out, "Write the report JSON here ('-' for stdout)");
   sub->add_flag("--write-card", write_card, "Store the chosen refinement as \"segment_refine\" in model.json");
   sub->add_flag("!--no-progress", o.progress, "No progress bar");
@@ -48,6 +53,7 @@ Runner register_refine_calibrate(CLI::App& app) {
     if (!std::filesystem::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "refine-calibrate: no solver model here (model.json + model.npz)");
     const SolverModel m = SolverModel::load(dir);
+    o.mirror_rotation = parse_mirror_rotation(mirror_rotation);
     std::vector<std::filesystem::path> dirs(data.begin(), data.end());
     const RefineCalibration r = calibrate_segment_refine(m, dirs, o);
     Json report = r.report;
@@ -70,6 +76,10 @@ Runner register_refine_calibrate(CLI::App& app) {
       for (const auto& d : dirs) names.push_back(std::filesystem::absolute(d).lexically_normal().string());
       cal["data"] = names;
       card["segment_refine_calibration"] = cal;
+      if (report.value("mirror_rotation", false))
+        card["mirror_rotation"] = true;
+      else
+        card.erase("mirror_rotation");
       save_json(model_card_path(dir), card);
       std::cout << fmt::format("refine-calibrate: wrote {} refined joints to {}\n", r.config.prior_weights.size(),
                                model_card_path(dir).string());

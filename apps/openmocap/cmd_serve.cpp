@@ -50,6 +50,11 @@ Runner register_serve(CLI::App& app) {
   sub->add_option("--ws-rate", o.ws_max_rate, "Most WebSocket result messages per second (0 = every frame)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  static std::string mirror_rotation = "card";
+  sub->add_option("--mirror-rotation", mirror_rotation,
+                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.25x the "
+                  "solve time): card (as the model card says), on or off (the lowest latency)")
+      ->check(CLI::IsMember({"card", "on", "off"}));
   static bool realtime = false;
   sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
   return [] {
@@ -60,6 +65,9 @@ Runner register_serve(CLI::App& app) {
     if (!fs::exists(model_card_path(dir)))
       throw Error::in_file(dir.string(), "serve: no solver model here (model.json + model.npz); pass --model");
     const SolverModel m = SolverModel::load(dir);
+    o.solve.mirror_rotation = parse_mirror_rotation(mirror_rotation);
+    if (m.mirrors_rotation(o.solve) && !m.can_mirror())
+      throw Error::in_file(dir.string(), "serve: --mirror-rotation on needs a model with a complete left/right map");
     o.mode = mode == "batch" ? stream::SolveMode::batch : stream::SolveMode::single;
     o.log = &std::cerr;
     o.trace = !trace_out.empty();
@@ -68,8 +76,10 @@ Runner register_serve(CLI::App& app) {
     std::signal(SIGTERM, on_signal);
     if (realtime) stream::make_realtime("serve", stream::kServerRealtimePriority, std::cerr);
     stream::StreamServer server(m, o);
-    std::cerr << fmt::format("serve: listening on {} ({} markers, {} joints, mode {}), model {}\n",
-                             server.local().to_string(), m.num_markers(), m.num_joints(), mode, dir.string());
+    std::cerr << fmt::format("serve: listening on {} ({} markers, {} joints, mode {}, rotation mirror pass {}), "
+                             "model {}\n",
+                             server.local().to_string(), m.num_markers(), m.num_joints(), mode,
+                             m.mirrors_rotation(o.solve) ? "on" : "off", dir.string());
     if (!o.ws_bind.empty())
       std::cerr << fmt::format("serve: websocket on ws://{}/ (at most {} results/s)\n", server.ws_local().to_string(),
                                o.ws_max_rate);

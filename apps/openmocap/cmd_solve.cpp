@@ -54,6 +54,10 @@ Runner register_solve(CLI::App& app) {
   static bool mirror_average = false;
   sub->add_flag("--mirror-average", mirror_average,
                 "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
+  static std::string mirror_rotation = "card";
+  sub->add_option("--mirror-rotation", mirror_rotation,
+                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.25x the time): card (as the model card says), on or off")
+      ->check(CLI::IsMember({"card", "on", "off"}));
   static bool no_segment_refine = false;
   sub->add_flag("--no-segment-refine", no_segment_refine,
                 "Keep the rotation net's rotations (skip the model card's segment refinement)");
@@ -73,6 +77,7 @@ Runner register_solve(CLI::App& app) {
     const SolverModel m = SolverModel::load(dir);
     TakeRunOptions o;
     o.solve.mirror_average = mirror_average;
+    o.solve.mirror_rotation = parse_mirror_rotation(mirror_rotation);
     o.solve.segment_refine = !no_segment_refine;
     o.gltf.body = body;
     o.input = input;

@@ -143,7 +143,7 @@ Json evaluate_any_model(const std::filesystem::path& dir, const std::vector<std:
                         const EvalOptions& eo) {
   const auto card = ModelCard::from_json(load_json(model_card_path(dir)), model_card_path(dir).string());
   if (train::card_arch(card, model_card_path(dir).string()) == "neighbour-fill") {
-    if (eo.mirror_average)
+    if (eo.mirror_average || eo.mirror_rotation == MirrorRotation::on)
       throw Error::in_file(model_card_path(dir).string(),
                            "mirror averaging is for 'openmocap' models; this is a 'neighbour-fill' model");
     return evaluate_neighbour_fill_model(dir, data, eo);

@@ -160,6 +160,7 @@ Json ModelCard::to_json() const {
   j["metrics"] = metrics;
   j["extra"] = extra;
   if (!segment_refine.empty()) j["segment_refine"] = segment_refine.to_json();
+  if (mirror_rotation) j["mirror_rotation"] = true;
   return j;
 }
 
@@ -174,6 +175,10 @@ ModelCard ModelCard::from_json(const Json& j, const std::string& file) {
   c.metrics = j.value("metrics", Json::object());
   c.extra = j.value("extra", Json::object());
   if (j.contains("segment_refine")) c.segment_refine = SegmentRefineConfig::from_json(j["segment_refine"], file);
+  if (j.contains("mirror_rotation")) {
+    if (!j["mirror_rotation"].is_boolean()) throw_json_error(file, "'mirror_rotation' is not true or false");
+    c.mirror_rotation = j["mirror_rotation"].get<bool>();
+  }
   return c;
 }
 

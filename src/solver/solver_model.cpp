@@ -155,6 +155,13 @@ Vec3 mirror_point_x(const Vec3& p) { return Vec3(-p.x(), p.y(), p.z()); }
 
 Quat mirror_rotation_x(const Quat& q) { return Quat(q.w(), q.x(), -q.y(), -q.z()); }
 
+MirrorRotation parse_mirror_rotation(const std::string& value) {
+  if (value == "card") return MirrorRotation::card;
+  if (value == "on") return MirrorRotation::on;
+  if (value == "off") return MirrorRotation::off;
+  throw Error("mirror rotation '" + value + "': expected card, on or off");
+}
+
 SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w) {
   card.config.validate();
   SolverModel m;
@@ -162,6 +169,9 @@ SolverModel SolverModel::from_weights(const ModelCard& card, const NpzArchive& w
   const auto& c = card.config;
   m.reference_ = c.reference_markers();
   left_right_maps(c, m.mirror_marker_, m.mirror_joint_);
+  if (card.mirror_rotation && !m.can_mirror())
+    throw Error("model card: \"mirror_rotation\" is true, but layout '" + c.layout +
+                "' and the skeleton have no complete left/right map to mirror with");
   if (!card.segment_refine.empty()) {
     try {
       m.refiner_ = SegmentRefiner(c, card_rest_joints(card), card.segment_refine);
@@ -502,6 +512,48 @@ void SolverModel::solve_frames(const Vec3f* markers, const std::uint8_t* visible
       Rot6 six;
       for (int x = 0; x < 6; ++x) six[x] = s[x];
       o.joint_rotations[j] = Quat(Rt * rotation_from_6d(six)).normalized();
+    }
+  }
+  if (mirrors_rotation(options)) mirror_average_rotations(n, out, ws);
+}
+
+void SolverModel::mirror_average_rotations(int n, Output* out, Workspace& ws) const {
+  if (!can_mirror())
+    throw Error("rotation mirror averaging (--mirror-rotation) needs a model whose layout and skeleton have a "
+                "complete left/right map; layout '" + card_.config.layout + "' of this model has none");
+  const auto& c = card_.config;
+  const int K = c.num_markers(), J = c.num_joints();
+  // The mirror image of each solved frame, aligned as the plain pass aligns.
+  for (int i = 0; i < n; ++i) {
+    const Output& o = out[ws.frame_index[i]];
+    for (int k = 0; k < K; ++k) ws.pred_world[k] = mirror_point_x(o.markers[mirror_marker_[k]]);
+    const RigidTransform T = align_to_reference(ws.pred_world, c.reference_indices, reference_);
+    ws.align[i] = T;
+    for (int k = 0; k < K; ++k) {
+      const Vec3 a = T * ws.pred_world[k];
+      float* d = &ws.al_markers[(static_cast<size_t>(i) * K + k) * 3];
+      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
+    }
+    for (int j = 0; j < J; ++j) {
+      const Vec3 a = T * mirror_point_x(o.joints[mirror_joint_[j]]);
+      float* d = &ws.al_joints[(static_cast<size_t>(i) * J + j) * 3];
+      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
+    }
+  }
+  rotation_forward(ws.al_markers.data(), ws.al_joints.data(), n, ws.six.data(), ws);
+  for (int i = 0; i < n; ++i) {
+    Output& o = out[ws.frame_index[i]];
+    const Mat3 Rt = ws.align[i].R.transpose();
+    for (int j = 0; j < J; ++j) {
+      // Joint j of the mirror image is joint mirror_joint_[j] of the frame.
+      const float* s = &ws.six[(static_cast<size_t>(i) * J + j) * 6];
+      Rot6 six;
+      for (int x = 0; x < 6; ++x) six[x] = s[x];
+      Quat b = mirror_rotation_x(Quat(Rt * rotation_from_6d(six)).normalized());
+      Quat& a = o.joint_rotations[mirror_joint_[j]];
+      if (a.dot(b) < 0) b.coeffs() = -b.coeffs();
+      a.coeffs() += b.coeffs();
+      a.normalize();
     }
   }
 }

@@ -229,6 +229,7 @@ TakeSolution solve_take(const SolverModel& model, const Take& take, int batch, c
   s.joints = J;
   s.fps = take.fps;
   s.mirror_average = options.mirror_average;
+  s.mirror_rotation = model.mirrors_rotation(options);
   s.segment_refine = options.segment_refine && !model.segment_refiner().empty();
   s.joint_positions.resize(static_cast<size_t>(s.frames) * J);
   s.joint_rotations.resize(static_cast<size_t>(s.frames) * J);
@@ -386,7 +387,8 @@ Json solution_json(const SolverModel& model, const Take& take, const TakeSolutio
   j["source"] = take.source;
   j["input_format"] = take.format;
   j["model"] = Json{{"layout", c.layout}, {"width", c.width}, {"depth", c.depth}, {"rot_depth", c.rot_depth},
-                    {"mirror_average", s.mirror_average}, {"segment_refine", s.segment_refine}};
+                    {"mirror_average", s.mirror_average}, {"mirror_rotation", s.mirror_rotation},
+                    {"segment_refine", s.segment_refine}};
   j["fps"] = s.fps;
   j["frames"] = s.frames;
   j["joint_names"] = c.joint_names;

@@ -114,7 +114,7 @@ Json evaluate_model_dir(const fs::path& dir, const std::vector<fs::path>& data, 
                            "a neighbour-fill model solves markers completed by the neighbour fill: evaluate it "
                            "with evaluate_neighbour_fill_model (baselines/neighbour_fill_net.hpp; `openmocap eval` "
                            "does)");
-    if (options.mirror_average)
+    if (options.mirror_average || options.mirror_rotation == MirrorRotation::on)
       throw Error::in_file(model_card_path(dir).string(),
                            "mirror averaging is for 'openmocap' models; this is a '" + arch + "' model");
     auto nets = train::load_arch_model(dir);

@@ -218,9 +218,11 @@ Json evaluate_datasets(const SolverModel& model, const std::vector<std::filesyst
                        const EvalOptions& options) {
   SolveOptions so;
   so.mirror_average = options.mirror_average;
+  so.mirror_rotation = options.mirror_rotation;
   so.segment_refine = options.segment_refine;
   Json r = evaluate_datasets(model.config(), model_solver(model, so), data, options);
   r["mirror_average"] = options.mirror_average;
+  r["mirror_rotation"] = model.mirrors_rotation(so);
   r["segment_refine"] = options.segment_refine && !model.segment_refiner().empty();
   return r;
 }

@@ -79,6 +79,7 @@ RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::
   SolverModel::Workspace ws;
   SolveOptions so;
   so.segment_refine = false;
+  so.mirror_rotation = o.mirror_rotation;
   std::vector<SolverModel::Output> out;
   std::vector<Vec3f> m;
   std::vector<std::uint8_t> vis;
@@ -166,6 +167,7 @@ RefineCalibration calibrate_segment_refine(const SolverModel& model, const std::
                        {"frames", frames},
                        {"fixed_joints", fixed},
                        {"fixed_tolerance_deg", o.fixed_tolerance_deg},
+                       {"mirror_rotation", model.mirrors_rotation(so)},
                        {"joe_network_deg", joe_net / (static_cast<double>(frames) * nl)},
                        {"joe_refined_deg", joe_ref / (static_cast<double>(frames) * nl)},
                        {"joints", joints},
@@ -183,8 +185,9 @@ std::string refine_calibration_text(const Json& r) {
     s += fmt::format("  {:<18} {:>10.2f} {:>10.2f} {:>8}\n", j["joint"].get<std::string>(),
                      j["network_deg"].get<double>(), j["refined_deg"].get<double>(),
                      j["chosen"].is_null() ? std::string("-") : fmt::format("{:g}", j["chosen"].get<double>()));
-  s += fmt::format("  JOE (non-leaf joints): network {:.2f} deg, with the refinement {:.2f} deg\n",
-                   r["joe_network_deg"].get<double>(), r["joe_refined_deg"].get<double>());
+  s += fmt::format("  JOE (non-leaf joints): network {:.2f} deg, with the refinement {:.2f} deg{}\n",
+                   r["joe_network_deg"].get<double>(), r["joe_refined_deg"].get<double>(),
+                   r.value("mirror_rotation", false) ? " (rotations averaged with the mirror image's)" : "");
   return s;
 }
 

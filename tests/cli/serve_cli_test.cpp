@@ -99,6 +99,25 @@ TEST(CliServe, LoopsATakeFile) {
   EXPECT_EQ(c["source"], take.string());
 }
 
+// --mirror-rotation: the server says which rotation pass it runs, and solves
+// with either; a bad value is refused.
+TEST(CliServe, RotationMirrorPassIsAnOption) {
+  const json card = json::parse(read_file(test::source_dir() / "models" / "default" / "model.json"));
+  const bool card_on = card.value("mirror_rotation", false);
+  for (const std::string value : {"off", "on", "card"}) {
+    auto dir = test::temp_dir("cli_serve_mirror_" + value);
+    auto r = serve_and_stream(dir, "--max-frames 30 --mirror-rotation " + value, "--rate 200 --frames 30");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const bool on = value == "on" || (value == "card" && card_on);
+    EXPECT_NE(read_file(dir / "serve.err").find(std::string("rotation mirror pass ") + (on ? "on" : "off")),
+              std::string::npos)
+        << value << ": " << read_file(dir / "serve.err");
+    EXPECT_EQ(json::parse(read_file(dir / "client.json"))["results"], 30) << value;
+  }
+  auto r = test::run_command(quote(test::cli_path()) + " serve --bind 127.0.0.1:0 --mirror-rotation sideways");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+}
+
 TEST(CliServe, TraceFilesHaveOneLinePerResult) {
   auto dir = test::temp_dir("cli_serve_trace");
   auto r = serve_and_stream(dir, "--trace " + quote(dir / "serve.csv"),

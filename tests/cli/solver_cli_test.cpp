@@ -120,6 +120,19 @@ TEST(CliSolver, EvalJsonKeysAndBuckets) {
   EXPECT_EQ(jm["mirror_average"], true);
   EXPECT_EQ(jm["frames"], 30);
   EXPECT_NE(jm["jpe_cm"].get<double>(), j["jpe_cm"].get<double>());
+  // The rotation net alone on the mirror image: the same positions, other rotations.
+  EXPECT_EQ(j["mirror_rotation"], false);  // the card does not ask for it
+  const fs::path out_mr = f.root / "eval_mirror_rotation.json";
+  r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) + " --json " +
+                        quote(out_mr) + " --no-progress --mirror-rotation on");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json jr = json::parse(read_file(out_mr));
+  EXPECT_EQ(jr["mirror_rotation"], true);
+  EXPECT_EQ(jr["jpe_cm"].get<double>(), j["jpe_cm"].get<double>());
+  EXPECT_NE(jr["joe_deg"].get<double>(), j["joe_deg"].get<double>());
+  r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) +
+                        " --no-progress --mirror-rotation sideways");
+  EXPECT_NE(r.exit_code, 0) << r.output;
   // Another split; a missing model is an error.
   r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) +
                         " --split val --json - --no-progress");
@@ -151,6 +164,14 @@ TEST(CliSolver, SolveShardToBvhAndData) {
   const json jm = json::parse(read_file(f.root / "solve" / "m.json"));
   EXPECT_EQ(jm["model"]["mirror_average"], true);
   EXPECT_NE(jm["joints"][0][0], j["joints"][0][0]);
+  EXPECT_EQ(j["model"]["mirror_rotation"], false);
+  r = test::run_command(cli() + " solve " + quote(shard) + " --model " + quote(f.model) + " --out " +
+                        quote(f.root / "solve" / "r.bvh") + " --mirror-rotation on");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json jr = json::parse(read_file(f.root / "solve" / "r.json"));
+  EXPECT_EQ(jr["model"]["mirror_rotation"], true);
+  EXPECT_EQ(jr["joints"], j["joints"]);        // the position net ran once, as before
+  EXPECT_NE(jr["rotations"], j["rotations"]);  // the rotations are averaged
   // npz data instead of JSON.
   r = test::run_command(cli() + " solve " + quote(shard) + " --model " + quote(f.model) + " --out " +
                         quote(f.root / "solve" / "b.bvh") + " --data-out " + quote(f.root / "solve" / "b.npz"));
@@ -216,6 +237,32 @@ TEST(CliSolver, RefineCalibrateWritesACardThatEvalUses) {
     const bool is_fixed = std::find(fixed.begin(), fixed.end(), joint_names[j]) != fixed.end();
     EXPECT_EQ(is_fixed, max_deg[j] <= 0.5) << joint_names[j] << " " << max_deg[j];
   }
+
+  // Calibrated on mirror-averaged rotations: the card then asks for them, and
+  // eval (the card's choice by default) measures what the report says.
+  const fs::path rep_mr = f.root / "refine_mr.json";
+  r = test::run_command(cli() + " refine-calibrate --model " + quote(model) + " --data " + quote(f.data) +
+                        " --weights 0 0.3 --min-gain 0 --mirror-rotation on --write-card --no-progress --json " +
+                        quote(rep_mr));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json report_mr = json::parse(read_file(rep_mr));
+  EXPECT_EQ(report_mr["mirror_rotation"], true);
+  EXPECT_EQ(report["mirror_rotation"], false);
+  EXPECT_NE(report_mr["joe_network_deg"].get<double>(), report["joe_network_deg"].get<double>());
+  EXPECT_EQ(json::parse(read_file(model / "model.json")).value("mirror_rotation", false), true);
+  {
+    const fs::path out = f.root / "refine_eval_mr.json";
+    auto e = test::run_command(cli() + " eval --model " + quote(model) + " --data " + quote(f.data) +
+                               " --split val --no-progress --json " + quote(out));
+    ASSERT_EQ(e.exit_code, 0) << e.output;
+    const json j = json::parse(read_file(out));
+    EXPECT_EQ(j["mirror_rotation"], true);
+    EXPECT_NEAR(j["joe_deg"].get<double>(), report_mr["joe_refined_deg"].get<double>(), 1e-9);
+  }
+  r = test::run_command(cli() + " refine-calibrate --model " + quote(model) + " --data " + quote(f.data) +
+                        " --mirror-rotation off --write-card --no-progress");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(json::parse(read_file(model / "model.json")).contains("mirror_rotation"));
 
   r = test::run_command(cli() + " refine-calibrate --model " + quote(model) + " --data " + quote(f.data) +
                         " --split val --weights -1 --no-progress");

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "openmocap/core/error.hpp"
+#include "openmocap/core/npz.hpp"
 #include "openmocap/core/rotation.hpp"
 #include "openmocap/markers/marker_layout.hpp"
 #include "openmocap/solver/alignment.hpp"
@@ -532,6 +533,7 @@ TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
   // The averaging alone; the card's segment refinement after it is checked below.
   SolveOptions unrefined;
   unrefined.segment_refine = false;
+  unrefined.mirror_rotation = MirrorRotation::off;  // the whole-solve average alone
   model.solve_batch(x.data(), v.data(), n, plain, ws, unrefined);
   model.solve_batch(px.data(), pv.data(), n, mirrored, ws, unrefined);
   SolveOptions o = unrefined;
@@ -565,6 +567,7 @@ TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
   ASSERT_FALSE(model.segment_refiner().empty());
   SolveOptions refined_options;
   refined_options.mirror_average = true;
+  refined_options.mirror_rotation = MirrorRotation::off;
   std::vector<SolverModel::Output> refined;
   model.solve_batch(x.data(), v.data(), n, refined, ws, refined_options);
   for (int f = 0; f < 3; ++f) {
@@ -574,6 +577,109 @@ TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
   }
   EXPECT_FALSE(avg[3].valid);
   for (const auto& p : avg[3].joints) EXPECT_TRUE(p.isZero());
+}
+
+// Frames of T-pose markers with noise, some hidden, moved along x.
+struct NoisyTPose {
+  std::vector<Vec3f> markers;
+  std::vector<std::uint8_t> visible;
+};
+NoisyTPose noisy_t_pose(const SolverConfig& c, int n, unsigned seed) {
+  const int K = c.num_markers();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0, 0.02);
+  std::bernoulli_distribution occ(0.2);
+  NoisyTPose t;
+  t.markers.resize(static_cast<size_t>(n) * K);
+  t.visible.resize(static_cast<size_t>(n) * K);
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < K; ++k) {
+      t.markers[f * K + k] = (c.rest_markers[k] + Vec3(g(rng) + 0.3 * f, g(rng), g(rng) + 1.0)).cast<float>();
+      t.visible[f * K + k] = occ(rng) ? 0 : 1;
+    }
+  return t;
+}
+
+TEST(SolverModel, MirrorRotationAveragesTheRotationNetOnTheMirroredSolution) {
+  const SolverModel model = SolverModel::load(test::source_dir() / "models" / "default");
+  ASSERT_TRUE(model.can_mirror());
+  const auto& c = model.config();
+  const int K = c.num_markers(), J = c.num_joints(), n = 3;
+  const MarkerLayout layout = MarkerLayout::builtin(c.layout);
+  std::vector<int> mj(J);
+  for (int j = 0; j < J; ++j)
+    mj[j] = static_cast<int>(std::find(c.joint_names.begin(), c.joint_names.end(),
+                                       mirror_joint_name(c.joint_names[j])) - c.joint_names.begin());
+  const NoisyTPose in = noisy_t_pose(c, n, 9);
+  SolverModel::Workspace ws;
+  std::vector<SolverModel::Output> plain, averaged;
+  SolveOptions off;
+  off.segment_refine = false;
+  off.mirror_rotation = MirrorRotation::off;
+  SolveOptions on = off;
+  on.mirror_rotation = MirrorRotation::on;
+  EXPECT_FALSE(model.mirrors_rotation(off));
+  EXPECT_TRUE(model.mirrors_rotation(on));
+  model.solve_batch(in.markers.data(), in.visible.data(), n, plain, ws, off);
+  model.solve_batch(in.markers.data(), in.visible.data(), n, averaged, ws, on);
+  auto unmirror = [](const Vec3& p) { return Vec3(-p.x(), p.y(), p.z()); };
+  const std::vector<Vec3> reference = c.reference_markers();
+  SolverModel::Workspace ws2;
+  for (int f = 0; f < n; ++f) {
+    ASSERT_TRUE(plain[f].valid && averaged[f].valid);
+    // The position net ran once: joints and markers as the plain solve's.
+    for (int j = 0; j < J; ++j) EXPECT_EQ(averaged[f].joints[j], plain[f].joints[j]);
+    for (int k = 0; k < K; ++k) EXPECT_EQ(averaged[f].markers[k], plain[f].markers[k]);
+    // The rotation net on the mirror image of the solved frame, by hand.
+    std::vector<Vec3> pm(K), pj(J);
+    for (int k = 0; k < K; ++k) pm[k] = unmirror(plain[f].markers[layout.mirror_index(k)]);
+    for (int j = 0; j < J; ++j) pj[j] = unmirror(plain[f].joints[mj[j]]);
+    const RigidTransform A = align_to_reference(pm, c.reference_indices, reference);
+    std::vector<float> am(K * 3), aj(J * 3), six(J * 6);
+    for (int k = 0; k < K; ++k)
+      for (int x = 0; x < 3; ++x) am[k * 3 + x] = static_cast<float>((A * pm[k])[x]);
+    for (int j = 0; j < J; ++j)
+      for (int x = 0; x < 3; ++x) aj[j * 3 + x] = static_cast<float>((A * pj[j])[x]);
+    model.rotation_forward(am.data(), aj.data(), 1, six.data(), ws2);
+    double moved = 0;
+    for (int j = 0; j < J; ++j) {
+      Rot6 s6;
+      for (int x = 0; x < 6; ++x) s6[x] = six[j * 6 + x];
+      // Joint j of the mirror image is joint mj[j] of the frame.
+      const Quat b = mirror_rotation_x(Quat(A.R.transpose() * rotation_from_6d(s6)).normalized());
+      const Quat& a = plain[f].joint_rotations[mj[j]];
+      const Quat& got = averaged[f].joint_rotations[mj[j]];
+      EXPECT_NEAR(got.angularDistance(a) + got.angularDistance(b), a.angularDistance(b), 1e-6) << j;
+      EXPECT_NEAR(got.angularDistance(a), got.angularDistance(b), 1e-6) << j;  // the midpoint
+      moved += got.angularDistance(a);
+    }
+    EXPECT_GT(moved, 1e-3);  // the two rotations differ, so averaging did something
+  }
+  // The card's choice: "mirror_rotation" round-trips and is what card mode runs.
+  ModelCard card = model.card();
+  card.mirror_rotation = true;
+  EXPECT_TRUE(ModelCard::from_json(card.to_json()).mirror_rotation);
+  Json old = card.to_json();
+  old.erase("mirror_rotation");  // cards from before the key
+  EXPECT_FALSE(ModelCard::from_json(old).mirror_rotation);
+  const SolverModel with = SolverModel::from_weights(card, read_npz(test::source_dir() / "models" / "default" / "model.npz"));
+  SolveOptions by_card = off;
+  by_card.mirror_rotation = MirrorRotation::card;
+  EXPECT_TRUE(with.mirrors_rotation(by_card));
+  std::vector<SolverModel::Output> from_card;
+  with.solve_batch(in.markers.data(), in.visible.data(), n, from_card, ws, by_card);
+  for (int f = 0; f < n; ++f)
+    for (int j = 0; j < J; ++j)
+      EXPECT_LT(from_card[f].joint_rotations[j].angularDistance(averaged[f].joint_rotations[j]), 1e-9);
+  card.mirror_rotation = false;
+  const SolverModel without = SolverModel::from_weights(card, read_npz(test::source_dir() / "models" / "default" / "model.npz"));
+  EXPECT_FALSE(without.mirrors_rotation(by_card));
+  Json bad = card.to_json();
+  bad["mirror_rotation"] = "yes";
+  EXPECT_THROW(ModelCard::from_json(bad), Error);
+  EXPECT_EQ(parse_mirror_rotation("on"), MirrorRotation::on);
+  EXPECT_EQ(parse_mirror_rotation("card"), MirrorRotation::card);
+  EXPECT_THROW(parse_mirror_rotation("sideways"), Error);
 }
 
 TEST(SolverModel, MirrorAverageWithoutALeftRightMapIsAnError) {
@@ -588,6 +694,12 @@ TEST(SolverModel, MirrorAverageWithoutALeftRightMapIsAnError) {
   o.mirror_average = true;
   EXPECT_THROW(model.solve_batch(fr.markers.data(), fr.visible.data(), 2, out, ws, o), Error);
   EXPECT_NO_THROW(model.solve_batch(fr.markers.data(), fr.visible.data(), 2, out, ws));
+  SolveOptions r;
+  r.mirror_rotation = MirrorRotation::on;
+  EXPECT_THROW(model.solve_batch(fr.markers.data(), fr.visible.data(), 2, out, ws, r), Error);
+  // A card that asks for it cannot be loaded without a left/right map.
+  card.mirror_rotation = true;
+  EXPECT_THROW(SolverModel::from_weights(card, random_solver_weights(card.config)), Error);
 }
 
 }  // namespace

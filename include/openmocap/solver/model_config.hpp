@@ -92,6 +92,10 @@ struct ModelCard {
   /// Card key "segment_refine" (solver/segment_refine.hpp), written by
   /// `openmocap refine-calibrate`; empty (absent) in older cards.
   SegmentRefineConfig segment_refine;
+  /// Card key "mirror_rotation": solve with SolveOptions::mirror_rotation
+  /// unless told otherwise (written by `openmocap refine-calibrate
+  /// --mirror-rotation on --write-card`); false (absent) in older cards.
+  bool mirror_rotation = false;
 
   Json to_json() const;
   static ModelCard from_json(const Json& j, const std::string& file = "model.json");

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "openmocap/core/rigid.hpp"
@@ -53,6 +54,16 @@ struct RotationWeights {
 };
 }  // namespace solver_detail
 
+/// SolveOptions::mirror_rotation: whether the rotation net also runs on the
+/// mirror image of each solved frame.
+enum class MirrorRotation {
+  card,  ///< as the model card says (ModelCard::mirror_rotation)
+  on,
+  off,
+};
+/// "card" | "on" | "off" (command-line values); throws omc::Error otherwise.
+MirrorRotation parse_mirror_rotation(const std::string& value);
+
 /// Options of SolverModel::solve.
 struct SolveOptions {
   /// Frames with fewer usable (visible and finite) markers are not solved
@@ -66,6 +77,15 @@ struct SolveOptions {
   /// averaging"). Needs a model whose layout and skeleton have a complete
   /// left/right map (SolverModel::can_mirror).
   bool mirror_average = false;
+  /// Test-time mirror averaging of the rotation net alone: the position net
+  /// runs once, the rotation net also on the mirror image of the solved
+  /// markers and joints, and the two rotations are averaged (joints and
+  /// markers as solved). About a quarter more than a plain solve (the
+  /// rotation net is 2 of the model's 8 blocks) for most of mirror_average's
+  /// JOE gain (docs/RESULTS.md "Rotation mirror averaging"). on needs
+  /// SolverModel::can_mirror, like mirror_average; with both, each of
+  /// mirror_average's two solves averages its rotations.
+  MirrorRotation mirror_rotation = MirrorRotation::card;
   /// Re-fit the rotations of the joints that the model card's
   /// "segment_refine" names to the solved points of their segments
   /// (solver/segment_refine.hpp), after the mirror averaging. A no-op for a
@@ -133,6 +153,11 @@ class SolverModel {
   /// layout's mirror map and the CMU joint names): SolveOptions::mirror_average
   /// is available. Otherwise solving with it throws omc::Error.
   bool can_mirror() const { return !mirror_marker_.empty(); }
+  /// Whether a solve with these options runs SolveOptions::mirror_rotation.
+  bool mirrors_rotation(const SolveOptions& options) const {
+    return options.mirror_rotation == MirrorRotation::on ||
+           (options.mirror_rotation == MirrorRotation::card && card_.mirror_rotation);
+  }
   /// The card's segment refinement (empty when the card has none).
   const SegmentRefiner& segment_refiner() const { return refiner_; }
   /// Local rotations from an Output's world rotations, given the parents.
@@ -154,6 +179,9 @@ class SolverModel {
                              Workspace& ws, const SolveOptions& options) const;
   void solve_frames(const Vec3f* markers, const std::uint8_t* visible, int frames, Output* out,
                     Workspace& ws, const SolveOptions& options) const;
+  /// SolveOptions::mirror_rotation over the n solved frames of a solve_frames
+  /// pass (ws.frame_index): averages out[].joint_rotations in place.
+  void mirror_average_rotations(int n, Output* out, Workspace& ws) const;
   /// The stacked blocks over ws.X ([n*T, W]: n frames of T tokens) and the
   /// final norm; returns the normed tokens (a workspace buffer). With
   /// keep_from > 0 only tokens keep_from..T-1 of each frame come out

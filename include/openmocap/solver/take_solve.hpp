@@ -83,6 +83,7 @@ struct TakeSolution {
   int invalid_frames = 0;
   double seconds = 0;                 ///< solve time
   bool mirror_average = false;        ///< solved with SolveOptions::mirror_average
+  bool mirror_rotation = false;       ///< the rotation net also ran on the mirror image
   bool segment_refine = false;        ///< the card's segment refinement ran
 };
 

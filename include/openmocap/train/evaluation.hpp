@@ -84,6 +84,10 @@ struct EvalOptions {
   /// averaging); recorded as "mirror_average" in the result. Solver models
   /// only (a baseline's evaluation refuses it).
   bool mirror_average = false;
+  /// SolveOptions::mirror_rotation (the rotation net also on the mirror
+  /// image; card: as the model card says); recorded as "mirror_rotation":
+  /// whether it ran. on: solver models only.
+  MirrorRotation mirror_rotation = MirrorRotation::card;
   /// SolveOptions::segment_refine (the card's segment refinement, when it
   /// has one); recorded as "segment_refine" in the result: whether it ran.
   bool segment_refine = true;

@@ -26,6 +26,9 @@ struct RefineCalibrationOptions {
   /// A joint is refined only when its mean error (with its followers') falls
   /// by at least this much.
   double min_gain_deg = 0.05;
+  /// The rotation pass the refinement is calibrated on (SolveOptions::
+  /// mirror_rotation): the one the model will be solved with.
+  MirrorRotation mirror_rotation = MirrorRotation::card;
   bool progress = true;
 };
 
