@@ -155,6 +155,21 @@ Vec3 mirror_point_x(const Vec3& p) { return Vec3(-p.x(), p.y(), p.z()); }
 
 Quat mirror_rotation_x(const Quat& q) { return Quat(q.w(), q.x(), -q.y(), -q.z()); }
 
+namespace {
+/// The aligned point T p as the rotation net reads it (3 floats at d).
+void store_aligned(const RigidTransform& T, const Vec3& p, float* d) {
+  const Vec3 a = T * p;
+  for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
+}
+/// A joint's world rotation from the rotation net's raw 6D output (6 floats)
+/// in the aligned frame; Rt undoes the alignment.
+Quat world_rotation(const Mat3& Rt, const float* six_out) {
+  Rot6 six;
+  for (int x = 0; x < 6; ++x) six[x] = six_out[x];
+  return Quat(Rt * rotation_from_6d(six)).normalized();
+}
+}  // namespace
+
 MirrorRotation parse_mirror_rotation(const std::string& value) {
   if (value == "card") return MirrorRotation::card;
   if (value == "on") return MirrorRotation::on;
@@ -490,16 +505,8 @@ void SolverModel::solve_frames(const Vec3f* markers, const std::uint8_t* visible
     const RigidTransform T = align_to_reference(ws.pred_world, c.reference_indices, reference_);
     ws.align[i] = T;
     o.alignment = T;
-    for (int k = 0; k < K; ++k) {
-      Vec3 a = T * o.markers[k];
-      float* d = &ws.al_markers[(static_cast<size_t>(i) * K + k) * 3];
-      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
-    }
-    for (int j = 0; j < J; ++j) {
-      Vec3 a = T * o.joints[j];
-      float* d = &ws.al_joints[(static_cast<size_t>(i) * J + j) * 3];
-      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
-    }
+    for (int k = 0; k < K; ++k) store_aligned(T, o.markers[k], &ws.al_markers[(static_cast<size_t>(i) * K + k) * 3]);
+    for (int j = 0; j < J; ++j) store_aligned(T, o.joints[j], &ws.al_joints[(static_cast<size_t>(i) * J + j) * 3]);
   }
   // 4. Rotation net; world rotations undo the alignment.
   ws.six.resize(static_cast<size_t>(n) * J * 6);
@@ -507,12 +514,7 @@ void SolverModel::solve_frames(const Vec3f* markers, const std::uint8_t* visible
   for (int i = 0; i < n; ++i) {
     Output& o = out[ws.frame_index[i]];
     const Mat3 Rt = ws.align[i].R.transpose();
-    for (int j = 0; j < J; ++j) {
-      const float* s = &ws.six[(static_cast<size_t>(i) * J + j) * 6];
-      Rot6 six;
-      for (int x = 0; x < 6; ++x) six[x] = s[x];
-      o.joint_rotations[j] = Quat(Rt * rotation_from_6d(six)).normalized();
-    }
+    for (int j = 0; j < J; ++j) o.joint_rotations[j] = world_rotation(Rt, &ws.six[(static_cast<size_t>(i) * J + j) * 6]);
   }
   if (mirrors_rotation(options)) mirror_average_rotations(n, out, ws);
 }
@@ -529,16 +531,10 @@ void SolverModel::mirror_average_rotations(int n, Output* out, Workspace& ws) co
     for (int k = 0; k < K; ++k) ws.pred_world[k] = mirror_point_x(o.markers[mirror_marker_[k]]);
     const RigidTransform T = align_to_reference(ws.pred_world, c.reference_indices, reference_);
     ws.align[i] = T;
-    for (int k = 0; k < K; ++k) {
-      const Vec3 a = T * ws.pred_world[k];
-      float* d = &ws.al_markers[(static_cast<size_t>(i) * K + k) * 3];
-      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
-    }
-    for (int j = 0; j < J; ++j) {
-      const Vec3 a = T * mirror_point_x(o.joints[mirror_joint_[j]]);
-      float* d = &ws.al_joints[(static_cast<size_t>(i) * J + j) * 3];
-      for (int x = 0; x < 3; ++x) d[x] = static_cast<float>(a[x]);
-    }
+    for (int k = 0; k < K; ++k)
+      store_aligned(T, ws.pred_world[k], &ws.al_markers[(static_cast<size_t>(i) * K + k) * 3]);
+    for (int j = 0; j < J; ++j)
+      store_aligned(T, mirror_point_x(o.joints[mirror_joint_[j]]), &ws.al_joints[(static_cast<size_t>(i) * J + j) * 3]);
   }
   rotation_forward(ws.al_markers.data(), ws.al_joints.data(), n, ws.six.data(), ws);
   for (int i = 0; i < n; ++i) {
@@ -546,10 +542,7 @@ void SolverModel::mirror_average_rotations(int n, Output* out, Workspace& ws) co
     const Mat3 Rt = ws.align[i].R.transpose();
     for (int j = 0; j < J; ++j) {
       // Joint j of the mirror image is joint mirror_joint_[j] of the frame.
-      const float* s = &ws.six[(static_cast<size_t>(i) * J + j) * 6];
-      Rot6 six;
-      for (int x = 0; x < 6; ++x) six[x] = s[x];
-      Quat b = mirror_rotation_x(Quat(Rt * rotation_from_6d(six)).normalized());
+      Quat b = mirror_rotation_x(world_rotation(Rt, &ws.six[(static_cast<size_t>(i) * J + j) * 6]));
       Quat& a = o.joint_rotations[mirror_joint_[j]];
       if (a.dot(b) < 0) b.coeffs() = -b.coeffs();
       a.coeffs() += b.coeffs();

@@ -111,22 +111,22 @@ TEST(CliSolver, EvalJsonKeysAndBuckets) {
   for (const auto& b : j["buckets"]["sequence"]) seqs += b["sequences"].get<int>();
   EXPECT_EQ(seqs, 1);
   EXPECT_EQ(j["mirror_average"], false);
+  // The same eval with `options`, its JSON.
+  auto eval_with = [&](const std::string& options, const std::string& name) {
+    const fs::path o = f.root / name;
+    auto e = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) + " --json " +
+                               quote(o) + " --no-progress " + options);
+    EXPECT_EQ(e.exit_code, 0) << e.output;
+    return json::parse(read_file(o));
+  };
   // Test-time mirror averaging: recorded, and a different (averaged) solution.
-  const fs::path out_mirror = f.root / "eval_mirror.json";
-  r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) + " --json " +
-                        quote(out_mirror) + " --no-progress --mirror-average");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json jm = json::parse(read_file(out_mirror));
+  const json jm = eval_with("--mirror-average", "eval_mirror.json");
   EXPECT_EQ(jm["mirror_average"], true);
   EXPECT_EQ(jm["frames"], 30);
   EXPECT_NE(jm["jpe_cm"].get<double>(), j["jpe_cm"].get<double>());
   // The rotation net alone on the mirror image: the same positions, other rotations.
   EXPECT_EQ(j["mirror_rotation"], false);  // the card does not ask for it
-  const fs::path out_mr = f.root / "eval_mirror_rotation.json";
-  r = test::run_command(cli() + " eval --model " + quote(f.model) + " --data " + quote(f.data) + " --json " +
-                        quote(out_mr) + " --no-progress --mirror-rotation on");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json jr = json::parse(read_file(out_mr));
+  const json jr = eval_with("--mirror-rotation on", "eval_mirror_rotation.json");
   EXPECT_EQ(jr["mirror_rotation"], true);
   EXPECT_EQ(jr["jpe_cm"].get<double>(), j["jpe_cm"].get<double>());
   EXPECT_NE(jr["joe_deg"].get<double>(), j["joe_deg"].get<double>());

@@ -500,28 +500,50 @@ TEST(SolverModel, MirrorRotationIsTheReflectionConjugate) {
   }
 }
 
+// Each joint's left/right counterpart (index into c.joint_names).
+std::vector<int> mirror_joint_map(const SolverConfig& c) {
+  std::vector<int> mj(c.joint_names.size());
+  for (size_t j = 0; j < mj.size(); ++j)
+    mj[j] = static_cast<int>(std::find(c.joint_names.begin(), c.joint_names.end(),
+                                       mirror_joint_name(c.joint_names[j])) - c.joint_names.begin());
+  return mj;
+}
+
+// Frames of T-pose markers with noise, some hidden, moved along x.
+struct NoisyTPose {
+  std::vector<Vec3f> markers;
+  std::vector<std::uint8_t> visible;
+};
+NoisyTPose noisy_t_pose(const SolverConfig& c, int n, unsigned seed) {
+  const int K = c.num_markers();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0, 0.02);
+  std::bernoulli_distribution occ(0.2);
+  NoisyTPose t;
+  t.markers.resize(static_cast<size_t>(n) * K);
+  t.visible.resize(static_cast<size_t>(n) * K);
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < K; ++k) {
+      t.markers[f * K + k] = (c.rest_markers[k] + Vec3(g(rng) + 0.3 * f, g(rng), g(rng) + 1.0)).cast<float>();
+      t.visible[f * K + k] = occ(rng) ? 0 : 1;
+    }
+  return t;
+}
+
 TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
   const SolverModel model = SolverModel::load(test::source_dir() / "models" / "default");
   ASSERT_TRUE(model.can_mirror());
   const auto& c = model.config();
   const int K = c.num_markers(), J = c.num_joints(), n = 4;
   const MarkerLayout layout = MarkerLayout::builtin(c.layout);
-  std::vector<int> mj(J);
-  for (int j = 0; j < J; ++j)
-    mj[j] = static_cast<int>(std::find(c.joint_names.begin(), c.joint_names.end(),
-                                       mirror_joint_name(c.joint_names[j])) - c.joint_names.begin());
+  const std::vector<int> mj = mirror_joint_map(c);
   // T-pose markers with noise, some hidden; frame 3 has nothing visible.
-  std::mt19937 rng(8);
-  std::normal_distribution<double> g(0, 0.02);
-  std::bernoulli_distribution occ(0.2);
-  std::vector<Vec3f> x(n * K), px(n * K);
-  std::vector<std::uint8_t> v(n * K), pv(n * K);
-  for (int f = 0; f < n; ++f)
-    for (int k = 0; k < K; ++k) {
-      const Vec3 p = c.rest_markers[k] + Vec3(g(rng) + 0.3 * f, g(rng), g(rng) + 1.0);
-      x[f * K + k] = p.cast<float>();
-      v[f * K + k] = f == 3 ? 0 : (occ(rng) ? 0 : 1);
-    }
+  NoisyTPose in = noisy_t_pose(c, n, 8);
+  for (int k = 0; k < K; ++k) in.visible[3 * K + k] = 0;
+  const std::vector<Vec3f>& x = in.markers;
+  const std::vector<std::uint8_t>& v = in.visible;
+  std::vector<Vec3f> px(n * K);
+  std::vector<std::uint8_t> pv(n * K);
   for (int f = 0; f < n; ++f)
     for (int k = 0; k < K; ++k) {
       const Vec3f& s = x[f * K + layout.mirror_index(k)];
@@ -579,37 +601,13 @@ TEST(SolverModel, MirrorAverageIsTheMeanOfTheUnmirroredMirrorSolution) {
   for (const auto& p : avg[3].joints) EXPECT_TRUE(p.isZero());
 }
 
-// Frames of T-pose markers with noise, some hidden, moved along x.
-struct NoisyTPose {
-  std::vector<Vec3f> markers;
-  std::vector<std::uint8_t> visible;
-};
-NoisyTPose noisy_t_pose(const SolverConfig& c, int n, unsigned seed) {
-  const int K = c.num_markers();
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0, 0.02);
-  std::bernoulli_distribution occ(0.2);
-  NoisyTPose t;
-  t.markers.resize(static_cast<size_t>(n) * K);
-  t.visible.resize(static_cast<size_t>(n) * K);
-  for (int f = 0; f < n; ++f)
-    for (int k = 0; k < K; ++k) {
-      t.markers[f * K + k] = (c.rest_markers[k] + Vec3(g(rng) + 0.3 * f, g(rng), g(rng) + 1.0)).cast<float>();
-      t.visible[f * K + k] = occ(rng) ? 0 : 1;
-    }
-  return t;
-}
-
 TEST(SolverModel, MirrorRotationAveragesTheRotationNetOnTheMirroredSolution) {
   const SolverModel model = SolverModel::load(test::source_dir() / "models" / "default");
   ASSERT_TRUE(model.can_mirror());
   const auto& c = model.config();
   const int K = c.num_markers(), J = c.num_joints(), n = 3;
   const MarkerLayout layout = MarkerLayout::builtin(c.layout);
-  std::vector<int> mj(J);
-  for (int j = 0; j < J; ++j)
-    mj[j] = static_cast<int>(std::find(c.joint_names.begin(), c.joint_names.end(),
-                                       mirror_joint_name(c.joint_names[j])) - c.joint_names.begin());
+  const std::vector<int> mj = mirror_joint_map(c);
   const NoisyTPose in = noisy_t_pose(c, n, 9);
   SolverModel::Workspace ws;
   std::vector<SolverModel::Output> plain, averaged;
