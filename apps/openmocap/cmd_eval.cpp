@@ -37,7 +37,8 @@ Runner register_eval(CLI::App& app) {
                 "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
   static std::string mirror_rotation = "card";
   sub->add_option("--mirror-rotation", mirror_rotation,
-                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.25x the time): card (as the model card says), on or off")
+                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.2x the "
+                  "time): card (as the model card says), on or off")
       ->check(CLI::IsMember({"card", "on", "off"}));
   static bool no_segment_refine = false;
   sub->add_flag("--no-segment-refine", no_segment_refine,

@@ -52,7 +52,7 @@ Runner register_serve(CLI::App& app) {
       ->capture_default_str();
   static std::string mirror_rotation = "card";
   sub->add_option("--mirror-rotation", mirror_rotation,
-                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.25x the "
+                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.2x the "
                   "solve time): card (as the model card says), on or off (the lowest latency)")
       ->check(CLI::IsMember({"card", "on", "off"}));
   static bool realtime = false;

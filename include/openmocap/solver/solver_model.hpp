@@ -80,8 +80,8 @@ struct SolveOptions {
   /// Test-time mirror averaging of the rotation net alone: the position net
   /// runs once, the rotation net also on the mirror image of the solved
   /// markers and joints, and the two rotations are averaged (joints and
-  /// markers as solved). About a quarter more than a plain solve (the
-  /// rotation net is 2 of the model's 8 blocks) for most of mirror_average's
+  /// markers as solved). About 1.2x the time of a plain solve (the rotation
+  /// net is 2 of the model's 8 blocks) for most of mirror_average's
   /// JOE gain (docs/RESULTS.md "Rotation mirror averaging"). on needs
   /// SolverModel::can_mirror, like mirror_average; with both, each of
   /// mirror_average's two solves averages its rotations.
