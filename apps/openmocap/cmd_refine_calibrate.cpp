@@ -41,10 +41,9 @@ Runner register_refine_calibrate(CLI::App& app) {
   sub->add_option("--min-gain", o.min_gain_deg, "Degrees a joint must gain to be refined")
       ->check(CLI::NonNegativeNumber);
   static std::string mirror_rotation = "card";
-  sub->add_option("--mirror-rotation", mirror_rotation,
-                  "Calibrate on rotations averaged with the mirror image's (SolveOptions::mirror_rotation): card "
-                  "(as the model card says), on or off; with --write-card the choice is stored as \"mirror_rotation\"")
-      ->check(CLI::IsMember({"card", "on", "off"}));
+  add_mirror_rotation_option(sub, mirror_rotation,
+                             "; the refinement is calibrated on those rotations, and with --write-card the choice is "
+                             "stored as \"mirror_rotation\"");
   sub->add_option("--json", json_out, "Write the report JSON here ('-' for stdout)");
   sub->add_flag("--write-card", write_card, "Store the chosen refinement as \"segment_refine\" in model.json");
   sub->add_flag("!--no-progress", o.progress, "No progress bar");

@@ -51,10 +51,7 @@ Runner register_serve(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   static std::string mirror_rotation = "card";
-  sub->add_option("--mirror-rotation", mirror_rotation,
-                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.2x the "
-                  "solve time): card (as the model card says), on or off (the lowest latency)")
-      ->check(CLI::IsMember({"card", "on", "off"}));
+  add_mirror_rotation_option(sub, mirror_rotation, " (off: the lowest latency)");
   static bool realtime = false;
   sub->add_flag("--realtime", realtime, "Run with SCHED_FIFO priority 10 (needs CAP_SYS_NICE)");
   return [] {

@@ -55,10 +55,7 @@ Runner register_solve(CLI::App& app) {
   sub->add_flag("--mirror-average", mirror_average,
                 "Also solve each frame's left/right mirror image and average the two solutions (about 2x the time)");
   static std::string mirror_rotation = "card";
-  sub->add_option("--mirror-rotation", mirror_rotation,
-                  "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.2x the "
-                  "time): card (as the model card says), on or off")
-      ->check(CLI::IsMember({"card", "on", "off"}));
+  add_mirror_rotation_option(sub, mirror_rotation);
   static bool no_segment_refine = false;
   sub->add_flag("--no-segment-refine", no_segment_refine,
                 "Keep the rotation net's rotations (skip the model card's segment refinement)");

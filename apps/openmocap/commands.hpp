@@ -2,6 +2,7 @@
 // Each subcommand lives in its own cmd_<name>.cpp and registers itself here.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 namespace omc::cli {
 
@@ -24,5 +25,16 @@ Runner register_serve(CLI::App& app);        // cmd_serve.cpp (live UDP solving)
 Runner register_stream_client(CLI::App& app);  // cmd_stream_client.cpp (client / load generator)
 Runner register_ik(CLI::App& app);           // cmd_ik.cpp (Ceres IK baseline)
 Runner register_compare(CLI::App& app);      // cmd_compare.cpp (tables of every method)
+
+/// `--mirror-rotation card|on|off` (SolveOptions::mirror_rotation) into
+/// `value`, which the runner turns into the option with
+/// parse_mirror_rotation; `more` ends the help text.
+inline CLI::Option* add_mirror_rotation_option(CLI::App* sub, std::string& value, const std::string& more = "") {
+  return sub
+      ->add_option("--mirror-rotation", value,
+                   "Rotation net also on the mirror image of each solved frame, rotations averaged (about 1.2x the "
+                   "time): card (as the model card says), on or off" + more)
+      ->check(CLI::IsMember({"card", "on", "off"}));
+}
 
 }  // namespace omc::cli
