@@ -292,6 +292,66 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_THROW(run_training(fresh), Error);  // nothing to make fresh
 }
 
+// scripts/average-nets.py: the mean of the rotation nets of rotation-stage
+// runs from one init; the position net must be the same in all of them.
+TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
+  const fs::path a = test::temp_dir("trainer_avg_init");
+  run_training(tiny_options(a));
+  auto average_nets = [](const fs::path& out, const std::vector<fs::path>& models) {
+    std::string command = "python3 ";
+    command += (test::source_dir() / "scripts" / "average-nets.py").string() + " " + out.string();
+    for (const fs::path& m : models) command.append(" ").append(m.string());
+    return std::system((command + " > /dev/null 2>&1").c_str());
+  };
+  std::vector<fs::path> runs;
+  for (const std::uint64_t seed : {11u, 12u}) {
+    TrainOptions rot = tiny_options(test::temp_dir("trainer_avg_rot" + std::to_string(seed)));
+    rot.stage = "rotation";
+    rot.epochs = 1;
+    rot.init = a / "model";
+    rot.seed = seed;
+    run_training(rot);
+    runs.push_back(rot.out / "model");
+  }
+  const fs::path soup = test::temp_dir("trainer_avg_soup");
+  ASSERT_EQ(average_nets(soup, runs), 0);
+  const NpzArchive w1 = read_npz(runs[0] / "model.npz"), w2 = read_npz(runs[1] / "model.npz");
+  const NpzArchive ws = read_npz(soup / "model.npz");
+  ASSERT_EQ(ws.size(), w1.size());
+  const std::vector<float> h1 = w1.at("rotation.head.weight").to_floats(), h2 = w2.at("rotation.head.weight").to_floats();
+  const std::vector<float> hs = ws.at("rotation.head.weight").to_floats();
+  ASSERT_EQ(hs.size(), h1.size());
+  ASSERT_NE(h1, h2);  // different seeds, different nets
+  for (std::size_t i = 0; i < hs.size(); ++i) EXPECT_FLOAT_EQ(hs[i], 0.5f * (h1[i] + h2[i])) << i;
+  EXPECT_EQ(ws.at("rotation.head.weight").dtype, "<f4");
+  EXPECT_EQ(ws.at("position.joint_head.weight").data, w1.at("position.joint_head.weight").data);
+  // It loads; its card counts both runs' time and awaits eval for metrics.
+  const SolverModel m = SolverModel::load(soup);
+  EXPECT_EQ(m.num_joints(), 31);
+  const Json c1 = load_json(runs[0] / "model.json"), c2 = load_json(runs[1] / "model.json");
+  const Json cs = load_json(soup / "model.json");
+  EXPECT_DOUBLE_EQ(cs["training_time_s"].get<double>(),
+                   c1["training_time_s"].get<double>() + c2["training_time_s"].get<double>());
+  EXPECT_EQ(cs["extra"]["averaged"]["models"].size(), 2u);
+  EXPECT_TRUE(cs["metrics"].empty());
+  EXPECT_EQ(cs["extra"]["init"], c1["extra"]["init"]);
+
+  // The init itself did not start from that init: refused, nothing written.
+  const fs::path refused = test::temp_dir("trainer_avg_refused");
+  EXPECT_NE(average_nets(refused, {runs[0], a / "model"}), 0);
+  EXPECT_FALSE(fs::exists(refused / "model.npz"));
+  // One model is not an average.
+  EXPECT_NE(average_nets(refused, {runs[0]}), 0);
+  // A position net that moved (a position-stage run) is refused too.
+  TrainOptions pos = tiny_options(test::temp_dir("trainer_avg_pos"));
+  pos.stage = "position";
+  pos.epochs = 1;
+  pos.init = a / "model";
+  run_training(pos);
+  EXPECT_NE(average_nets(refused, {runs[0], pos.out / "model"}), 0);
+  EXPECT_FALSE(fs::exists(refused / "model.npz"));
+}
+
 TEST(Trainer, RelativeRotationInputsFromScratch) {
   TrainOptions o = tiny_options(test::temp_dir("trainer_rel_scratch"));
   o.rotation_relative = true;

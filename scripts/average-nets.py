@@ -1,0 +1,161 @@
+#!/usr/bin/env python3
+"""Average the rotation nets of several rotation-stage runs that started from
+one model (a "model soup"): runs that differ only in their seed end in
+different points of one basin, and their mean is often better than each.
+The position net and the layout arrays must be the same in every model (a
+rotation-stage run does not train them); the card is the first model's, with
+a record of every averaged run, no metrics until `openmocap eval --write-card`
+and no segment refinement until `openmocap refine-calibrate --write-card`.
+
+  scripts/average-nets.py OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]
+
+Only the Python standard library: an .npz is a zip of .npy members.
+"""
+import ast
+import json
+import os
+import struct
+import sys
+import zipfile
+from array import array
+
+MAGIC = b"\x93NUMPY"
+# .npy dtypes this script can average, and the array typecode of each.
+TYPECODES = {"<f4": "f", "<f8": "d"}
+
+
+def fail(msg):
+    print(f"average-nets: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def load_card(d):
+    p = os.path.join(d, "model.json")
+    try:
+        with open(p) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        fail(f"{p}: {e}")
+
+
+def open_npz(d):
+    p = os.path.join(d, "model.npz")
+    try:
+        return p, zipfile.ZipFile(p)
+    except (OSError, zipfile.BadZipFile) as e:
+        fail(f"{p}: {e}")
+
+
+def parse_npy(where, raw):
+    """(header bytes, dtype, shape, data bytes) of one .npy member."""
+    if not raw.startswith(MAGIC) or len(raw) < 10:
+        fail(f"{where}: not an .npy array")
+    major = raw[6]
+    if major == 1:
+        (hlen,), start = struct.unpack("<H", raw[8:10]), 10
+    elif major in (2, 3):
+        (hlen,), start = struct.unpack("<I", raw[8:12]), 12
+    else:
+        fail(f"{where}: .npy version {major} is not known")
+    try:
+        header = ast.literal_eval(raw[start:start + hlen].decode("latin1"))
+    except (ValueError, SyntaxError) as e:
+        fail(f"{where}: unreadable .npy header ({e})")
+    if not isinstance(header, dict) or header.get("fortran_order"):
+        fail(f"{where}: only C-order .npy arrays are read")
+    return raw[:start + hlen], header.get("descr"), tuple(header.get("shape", ())), raw[start + hlen:]
+
+
+def mean_array(where, raws):
+    """The element-wise mean of one array over every model, in its own dtype."""
+    parsed = [parse_npy(f"{w}", r) for w, r in zip(where, raws)]
+    head, dtype, shape, _ = parsed[0]
+    for w, (_, d, s, _) in zip(where[1:], parsed[1:]):
+        if (d, s) != (dtype, shape):
+            fail(f"{w}: dtype {d} shape {s}, but {where[0]} has dtype {dtype} shape {shape}")
+    if dtype not in TYPECODES:
+        fail(f"{where[0]}: dtype {dtype} cannot be averaged (only {', '.join(TYPECODES)})")
+    total = None
+    for (_, _, _, data), w in zip(parsed, where):
+        a = array(TYPECODES[dtype])
+        try:
+            a.frombytes(data)
+        except ValueError as e:
+            fail(f"{w}: truncated array data ({e})")
+        if sys.byteorder != "little":
+            a.byteswap()
+        total = list(a) if total is None else [t + x for t, x in zip(total, a)]
+    out = array(TYPECODES[dtype], (t / len(raws) for t in total))
+    if sys.byteorder != "little":
+        out.byteswap()
+    return head + out.tobytes()
+
+
+def init_model(card):
+    """The init model's record, without what describes the run that started from it."""
+    init = card.get("extra", {}).get("init")
+    if isinstance(init, dict):
+        init = {k: v for k, v in init.items() if k not in ("fresh_rotation", "grown_blocks")}
+    return init
+
+
+def main():
+    if len(sys.argv) < 4:
+        fail("usage: average-nets.py OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]")
+    out_dir, dirs = sys.argv[1], sys.argv[2:]
+    cards = [load_card(d) for d in dirs]
+    for d, c in zip(dirs[1:], cards[1:]):
+        if c.get("architecture") != cards[0].get("architecture"):
+            fail(f"{d} and {dirs[0]} have different architectures (model.json 'architecture')")
+        # Averaging weights is only meaningful for fine-tunes of one model.
+        if init_model(c) is None or init_model(c) != init_model(cards[0]):
+            fail(f"{d} and {dirs[0]} did not start from the same init (model.json extra.init)")
+    npzs = [open_npz(d) for d in dirs]
+    names = sorted(npzs[0][1].namelist())
+    for p, z in npzs[1:]:
+        if sorted(z.namelist()) != names:
+            fail(f"{p}: its arrays differ from those of {npzs[0][0]}")
+    # Every check before anything is written: a refusal leaves OUT_DIR as it was.
+    members = []
+    for n in names:
+        raws = [z.read(n) for _, z in npzs]
+        where = [f"{p}:{n}" for p, _ in npzs]
+        if n.startswith("rotation."):
+            members.append((n, mean_array(where, raws)))
+        else:
+            for w, r in zip(where[1:], raws[1:]):
+                if r != raws[0]:
+                    fail(f"{w} differs from {where[0]}: only the rotation nets may differ")
+            members.append((n, raws[0]))
+    averaged = sum(n.startswith("rotation.") for n, _ in members)
+    if averaged == 0:
+        fail(f"{npzs[0][0]} has no rotation net (no rotation.* arrays)")
+    os.makedirs(out_dir, exist_ok=True)
+    tmp = os.path.join(out_dir, "model.npz.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
+        for n, data in members:
+            # A fixed member time, so that the same inputs give the same file.
+            out.writestr(zipfile.ZipInfo(n, date_time=(1980, 1, 1, 0, 0, 0)), data,
+                         compress_type=zipfile.ZIP_DEFLATED)
+    os.replace(tmp, os.path.join(out_dir, "model.npz"))
+    card = cards[0]
+    extra = card.setdefault("extra", {})
+    extra["averaged"] = {
+        "models": [{"model": d, "command": c.get("command", ""), "training_time_s": c.get("training_time_s", 0),
+                    "training_metrics": c.get("metrics", {})} for d, c in zip(dirs, cards)],
+        "note": "rotation net = element-wise mean of the models' rotation nets; position net, layout arrays "
+                "and card from the first (scripts/average-nets.py); metrics: openmocap eval --write-card",
+    }
+    card["metrics"] = {}
+    card.pop("segment_refine", None)
+    card.pop("segment_refine_calibration", None)
+    # A card's training_time_s is its own runs' (extra.init holds the lineage's): all of them.
+    card["training_time_s"] = sum(c.get("training_time_s", 0) for c in cards)
+    with open(os.path.join(out_dir, "model.json"), "w") as f:
+        json.dump(card, f, indent=2)
+        f.write("\n")
+    print(f"average-nets: wrote {out_dir}/model.npz ({averaged} rotation arrays averaged over {len(dirs)} models)")
+
+
+if __name__ == "__main__":
+    main()
