@@ -647,8 +647,10 @@ TEST(SolverModel, MirrorRotationAveragesTheRotationNetOnTheMirroredSolution) {
       const Quat b = mirror_rotation_x(Quat(A.R.transpose() * rotation_from_6d(s6)).normalized());
       const Quat& a = plain[f].joint_rotations[mj[j]];
       const Quat& got = averaged[f].joint_rotations[mj[j]];
-      EXPECT_NEAR(got.angularDistance(a) + got.angularDistance(b), a.angularDistance(b), 1e-6) << j;
-      EXPECT_NEAR(got.angularDistance(a), got.angularDistance(b), 1e-6) << j;  // the midpoint
+      // 1e-5 rad (6e-4 deg): the net runs in float32, and the by-hand pass
+      // casts its aligned inputs at another point than the solver does.
+      EXPECT_NEAR(got.angularDistance(a) + got.angularDistance(b), a.angularDistance(b), 1e-5) << j;
+      EXPECT_NEAR(got.angularDistance(a), got.angularDistance(b), 1e-5) << j;  // the midpoint
       moved += got.angularDistance(a);
     }
     EXPECT_GT(moved, 1e-3);  // the two rotations differ, so averaging did something
