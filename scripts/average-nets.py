@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Average the rotation nets of several rotation-stage runs that started from
 one model (a "model soup"): runs that differ only in their seed end in
-different points of one basin, and their mean is often better than each.
+different points of one basin, and their mean can be better than each (for
+two seeds from the session-22 model it was not: docs/RESULTS.md, "Two rotation
+runs from the shipped model, and their average").
 The position net and the layout arrays must be the same in every model (a
 rotation-stage run does not train them); the card is the first model's, with
 a record of every averaged run, no metrics until `openmocap eval --write-card`
@@ -12,12 +14,14 @@ and no segment refinement until `openmocap refine-calibrate --write-card`.
 Only the Python standard library: an .npz is a zip of .npy members.
 """
 import ast
-import json
 import os
 import struct
 import sys
 import zipfile
 from array import array
+
+from model_dir import init_model, load_card, open_npz, run, save_card
+from model_dir import fail as tool_fail
 
 MAGIC = b"\x93NUMPY"
 # .npy dtypes this script can average, and the array typecode of each.
@@ -25,25 +29,7 @@ TYPECODES = {"<f4": "f", "<f8": "d"}
 
 
 def fail(msg):
-    print(f"average-nets: {msg}", file=sys.stderr)
-    sys.exit(1)
-
-
-def load_card(d):
-    p = os.path.join(d, "model.json")
-    try:
-        with open(p) as f:
-            return json.load(f)
-    except (OSError, ValueError) as e:
-        fail(f"{p}: {e}")
-
-
-def open_npz(d):
-    p = os.path.join(d, "model.npz")
-    try:
-        return p, zipfile.ZipFile(p)
-    except (OSError, zipfile.BadZipFile) as e:
-        fail(f"{p}: {e}")
+    tool_fail("average-nets", msg)
 
 
 def parse_npy(where, raw):
@@ -89,14 +75,6 @@ def mean_array(where, raws):
     if sys.byteorder != "little":
         out.byteswap()
     return head + out.tobytes()
-
-
-def init_model(card):
-    """The init model's record, without what describes the run that started from it."""
-    init = card.get("extra", {}).get("init")
-    if isinstance(init, dict):
-        init = {k: v for k, v in init.items() if k not in ("fresh_rotation", "grown_blocks")}
-    return init
 
 
 def main():
@@ -151,11 +129,9 @@ def main():
     card.pop("segment_refine_calibration", None)
     # A card's training_time_s is its own runs' (extra.init holds the lineage's): all of them.
     card["training_time_s"] = sum(c.get("training_time_s", 0) for c in cards)
-    with open(os.path.join(out_dir, "model.json"), "w") as f:
-        json.dump(card, f, indent=2)
-        f.write("\n")
+    save_card(out_dir, card)
     print(f"average-nets: wrote {out_dir}/model.npz ({averaged} rotation arrays averaged over {len(dirs)} models)")
 
 
 if __name__ == "__main__":
-    main()
+    run("average-nets", main)

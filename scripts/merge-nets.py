@@ -10,33 +10,16 @@ core each); the result's card has no metrics until `openmocap eval --write-card`
 
 Only the Python standard library: an .npz is a zip of .npy members.
 """
-import json
 import os
 import sys
 import zipfile
 
+from model_dir import init_model, load_card, open_npz, run, save_card
+from model_dir import fail as tool_fail
+
 
 def fail(msg):
-    print(f"merge-nets: {msg}", file=sys.stderr)
-    sys.exit(1)
-
-
-def load_card(d):
-    p = os.path.join(d, "model.json")
-    try:
-        with open(p) as f:
-            return json.load(f)
-    except (OSError, ValueError) as e:
-        fail(f"{p}: {e}")
-
-
-def members(d):
-    p = os.path.join(d, "model.npz")
-    try:
-        z = zipfile.ZipFile(p)
-    except (OSError, zipfile.BadZipFile) as e:
-        fail(f"{p}: {e}")
-    return p, z
+    tool_fail("merge-nets", msg)
 
 
 def net_record(model_dir, card, **fields):
@@ -61,8 +44,8 @@ def main():
     if without_depths(pos_arch) != without_depths(rot_arch):
         fail(f"{pos_dir} and {rot_dir} have different architectures (model.json 'architecture'; "
              "only depth and rot_depth may differ)")
-    pos_path, pos = members(pos_dir)
-    rot_path, rot = members(rot_dir)
+    pos_path, pos = open_npz(pos_dir)
+    rot_path, rot = open_npz(rot_dir)
     pos_names = {n for n in pos.namelist() if not n.startswith("rotation.")}
     rot_names = {n for n in rot.namelist() if n.startswith("rotation.")}
     want_rot = {n for n in pos.namelist() if n.startswith("rotation.")}
@@ -99,23 +82,15 @@ def main():
     card.pop("segment_refine_calibration", None)
     # A card's training_time_s is its own run's (extra.init holds the lineage's).
     # Both runs started from the same init, so the merged run's own time is the sum.
-    def init_model(c):
-        """The init model's record, without what describes the run that started from it."""
-        init = c.get("extra", {}).get("init")
-        if isinstance(init, dict):
-            init = {k: v for k, v in init.items() if k not in ("fresh_rotation", "grown_blocks")}
-        return init
     if init_model(pos_card) != init_model(rot_card):
         print("merge-nets: warning: the two runs have different inits; the card keeps the rotation run's lineage",
               file=sys.stderr)
     card["training_time_s"] = rot_card.get("training_time_s", 0) + pos_card.get("training_time_s", 0)
-    with open(os.path.join(out_dir, "model.json"), "w") as f:
-        json.dump(card, f, indent=2)
-        f.write("\n")
+    save_card(out_dir, card)
     print(f"merge-nets: wrote {out_dir}/model.npz ({len(pos_names)} position/layout + {len(rot_names)} rotation arrays)")
     if dropped_refine:
         print(f"merge-nets: {rot_dir}'s segment_refine was dropped: run openmocap refine-calibrate --write-card on {out_dir}")
 
 
 if __name__ == "__main__":
-    main()
+    run("merge-nets", main)
