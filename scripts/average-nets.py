@@ -54,14 +54,14 @@ def parse_npy(where, raw):
 
 def mean_array(where, raws):
     """The element-wise mean of one array over every model, in its own dtype."""
-    parsed = [parse_npy(f"{w}", r) for w, r in zip(where, raws)]
+    parsed = [parse_npy(w, r) for w, r in zip(where, raws)]
     head, dtype, shape, _ = parsed[0]
     for w, (_, d, s, _) in zip(where[1:], parsed[1:]):
         if (d, s) != (dtype, shape):
             fail(f"{w}: dtype {d} shape {s}, but {where[0]} has dtype {dtype} shape {shape}")
     if dtype not in TYPECODES:
         fail(f"{where[0]}: dtype {dtype} cannot be averaged (only {', '.join(TYPECODES)})")
-    total = None
+    values = []
     for (_, _, _, data), w in zip(parsed, where):
         a = array(TYPECODES[dtype])
         try:
@@ -70,8 +70,8 @@ def mean_array(where, raws):
             fail(f"{w}: truncated array data ({e})")
         if sys.byteorder != "little":
             a.byteswap()
-        total = list(a) if total is None else [t + x for t, x in zip(total, a)]
-    out = array(TYPECODES[dtype], (t / len(raws) for t in total))
+        values.append(a)
+    out = array(TYPECODES[dtype], (sum(column) / len(values) for column in zip(*values)))
     if sys.byteorder != "little":
         out.byteswap()
     return head + out.tobytes()

@@ -28,6 +28,14 @@ using test::csv_rows;
 using test::tiny_dataset;
 TrainOptions tiny_options(const fs::path& out) { return test::tiny_train_options(out); }
 
+/// Runs scripts/NAME with python3 on these arguments, quietly; its exit status.
+int run_script(const std::string& name, const std::vector<fs::path>& args) {
+  std::string command = "python3 ";
+  command.append((test::source_dir() / "scripts" / name).string());
+  for (const fs::path& a : args) command.append(" ").append(a.string());
+  return std::system(command.append(" > /dev/null 2>&1").c_str());
+}
+
 TEST(Evaluation, OcclusionBuckets) {
   // More than half of the frames over 20 % -> the 20 % group.
   EXPECT_EQ(sequence_bucket({0.25, 0.3, 0.21, 0.0}), 4);
@@ -81,10 +89,7 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
     EXPECT_NE(w0.at(trained).data, w.at(trained).data) << trained;
   };
   auto merge_nets = [](const fs::path& pos_model, const fs::path& rot_model, const fs::path& out) {
-    const std::string command = "python3 " + (test::source_dir() / "scripts" / "merge-nets.py").string() + " " +
-                                pos_model.string() + " " + rot_model.string() + " " + out.string() +
-                                " > /dev/null 2>&1";
-    return std::system(command.c_str());
+    return run_script("merge-nets.py", {pos_model, rot_model, out});
   };
 
   TrainOptions rot = tiny_options(test::temp_dir("trainer_grow_rot"));
@@ -297,11 +302,9 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
 TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
   const fs::path a = test::temp_dir("trainer_avg_init");
   run_training(tiny_options(a));
-  auto average_nets = [](const fs::path& out, const std::vector<fs::path>& models) {
-    std::string command = "python3 ";
-    command += (test::source_dir() / "scripts" / "average-nets.py").string() + " " + out.string();
-    for (const fs::path& m : models) command.append(" ").append(m.string());
-    return std::system((command + " > /dev/null 2>&1").c_str());
+  auto average_nets = [](const fs::path& out, std::vector<fs::path> models) {
+    models.insert(models.begin(), out);
+    return run_script("average-nets.py", models);
   };
   std::vector<fs::path> runs;
   for (const std::uint64_t seed : {11u, 12u}) {
