@@ -88,9 +88,6 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
     EXPECT_EQ(w0.at(frozen).data, w.at(frozen).data) << frozen;
     EXPECT_NE(w0.at(trained).data, w.at(trained).data) << trained;
   };
-  auto merge_nets = [](const fs::path& pos_model, const fs::path& rot_model, const fs::path& out) {
-    return run_script("merge-nets.py", {pos_model, rot_model, out});
-  };
 
   TrainOptions rot = tiny_options(test::temp_dir("trainer_grow_rot"));
   rot.stage = "rotation";
@@ -139,7 +136,7 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   // scripts/merge-nets.py pairs nets of different depths: the position net
   // (and its depth) of one, the rotation net (and rot_depth) of the other.
   const fs::path merged = test::temp_dir("trainer_grow_merged");
-  ASSERT_EQ(merge_nets(pos.out / "model", rot.out / "model", merged), 0);
+  ASSERT_EQ(run_script("merge-nets.py", {pos.out / "model", rot.out / "model", merged}), 0);
   const SolverModel mm = SolverModel::load(merged);
   EXPECT_EQ(mm.config().depth, c0.depth + 1);
   EXPECT_EQ(mm.config().rot_depth, c0.rot_depth + 2);
@@ -151,7 +148,7 @@ TEST(Trainer, GrowBlocksDeepensTheTrainedNetsOnly) {
   other.width = 8;
   run_training(other);
   const fs::path refused = test::temp_dir("trainer_grow_refused");
-  EXPECT_NE(merge_nets(other.out / "model", rot.out / "model", refused), 0);
+  EXPECT_NE(run_script("merge-nets.py", {other.out / "model", rot.out / "model", refused}), 0);
   EXPECT_FALSE(fs::exists(refused / "model.npz"));
 
   // Resuming the grown run keeps its architecture (it does not grow again).
