@@ -1,15 +1,17 @@
 #!/usr/bin/env python3
-"""Average the rotation nets of several rotation-stage runs that started from
-one model (a "model soup"): runs that differ only in their seed end in
+"""Average one net of several runs of one stage that started from one model (a
+"model soup"): runs that differ only in their seed or learning rate end in
 different points of one basin, and their mean can be better than each (for
-two seeds from the session-22 model it was not: docs/RESULTS.md, "Two rotation
-runs from the shipped model, and their average").
-The position net and the layout arrays must be the same in every model (a
-rotation-stage run does not train them); the card is the first model's, with
-a record of every averaged run, no metrics until `openmocap eval --write-card`
-and no segment refinement until `openmocap refine-calibrate --write-card`.
+two rotation seeds from the session-22 model it was not: docs/RESULTS.md,
+"Two rotation runs from the shipped model, and their average").
+--net rotation (the default) averages the rotation nets of rotation-stage
+runs; --net position the position nets of position-stage runs. The other net
+and the layout arrays must be the same in every model (a run of one stage
+does not train them); the card is the first model's, with a record of every
+averaged run, no metrics until `openmocap eval --write-card` and no segment
+refinement until `openmocap refine-calibrate --write-card`.
 
-  scripts/average-nets.py OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]
+  scripts/average-nets.py [--net rotation|position] OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]
 
 Only the Python standard library: an .npz is a zip of .npy members.
 """
@@ -26,6 +28,8 @@ from model_dir import fail as tool_fail
 MAGIC = b"\x93NUMPY"
 # .npy dtypes this script can average, and the array typecode of each.
 TYPECODES = {"<f4": "f", "<f8": "d"}
+# The nets a model holds: the prefix of their arrays' names in model.npz.
+NETS = ("rotation", "position")
 
 
 def fail(msg):
@@ -78,9 +82,22 @@ def mean_array(where, raws):
 
 
 def main():
-    if len(sys.argv) < 4:
-        fail("usage: average-nets.py OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]")
-    out_dir, dirs = sys.argv[1], sys.argv[2:]
+    usage = "usage: average-nets.py [--net rotation|position] OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]"
+    args = sys.argv[1:]
+    net = "rotation"
+    if args and (args[0] == "--net" or args[0].startswith("--net=")):
+        if args[0] == "--net":
+            if len(args) < 2:
+                fail(f"--net needs a value (rotation or position); {usage}")
+            net, args = args[1], args[2:]
+        else:
+            net, args = args[0][len("--net="):], args[1:]
+        if net not in NETS:
+            fail(f"--net {net!r} is not known (rotation or position)")
+    if len(args) < 3 or any(a.startswith("--") for a in args):
+        fail(usage)
+    out_dir, dirs = args[0], args[1:]
+    prefix = net + "."
     cards = [load_card(d) for d in dirs]
     for d, c in zip(dirs[1:], cards[1:]):
         if c.get("architecture") != cards[0].get("architecture"):
@@ -98,16 +115,16 @@ def main():
     for n in names:
         raws = [z.read(n) for _, z in npzs]
         where = [f"{p}:{n}" for p, _ in npzs]
-        if n.startswith("rotation."):
+        if n.startswith(prefix):
             members.append((n, mean_array(where, raws)))
         else:
             for w, r in zip(where[1:], raws[1:]):
                 if r != raws[0]:
-                    fail(f"{w} differs from {where[0]}: only the rotation nets may differ")
+                    fail(f"{w} differs from {where[0]}: only the {net} nets may differ (--net)")
             members.append((n, raws[0]))
-    averaged = sum(n.startswith("rotation.") for n, _ in members)
+    averaged = sum(n.startswith(prefix) for n, _ in members)
     if averaged == 0:
-        fail(f"{npzs[0][0]} has no rotation net (no rotation.* arrays)")
+        fail(f"{npzs[0][0]} has no {net} net (no {prefix}* arrays)")
     os.makedirs(out_dir, exist_ok=True)
     tmp = os.path.join(out_dir, "model.npz.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
@@ -121,7 +138,8 @@ def main():
     extra["averaged"] = {
         "models": [{"model": d, "command": c.get("command", ""), "training_time_s": c.get("training_time_s", 0),
                     "training_metrics": c.get("metrics", {})} for d, c in zip(dirs, cards)],
-        "note": "rotation net = element-wise mean of the models' rotation nets; position net, layout arrays "
+        "net": net,
+        "note": f"{net} net = element-wise mean of the models' {net} nets; the other net, layout arrays "
                 "and card from the first (scripts/average-nets.py); metrics: openmocap eval --write-card",
     }
     card["metrics"] = {}
@@ -130,7 +148,7 @@ def main():
     # A card's training_time_s is its own runs' (extra.init holds the lineage's): all of them.
     card["training_time_s"] = sum(c.get("training_time_s", 0) for c in cards)
     save_card(out_dir, card)
-    print(f"average-nets: wrote {out_dir}/model.npz ({averaged} rotation arrays averaged over {len(dirs)} models)")
+    print(f"average-nets: wrote {out_dir}/model.npz ({averaged} {net} arrays averaged over {len(dirs)} models)")
 
 
 if __name__ == "__main__":

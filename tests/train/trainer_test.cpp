@@ -352,6 +352,44 @@ TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
   EXPECT_FALSE(fs::exists(refused / "model.npz"));
 }
 
+// --net position: the mean of the position nets of position-stage runs from
+// one init; now the rotation nets must be the same.
+TEST(Trainer, AverageNetsMeansThePositionNetsWithNetPosition) {
+  const fs::path a = test::temp_dir("trainer_avgpos_init");
+  run_training(tiny_options(a));
+  std::vector<fs::path> runs;
+  for (const std::uint64_t seed : {21u, 22u}) {
+    TrainOptions pos = tiny_options(test::temp_dir("trainer_avgpos_run" + std::to_string(seed)));
+    pos.stage = "position";
+    pos.epochs = 1;
+    pos.init = a / "model";
+    pos.seed = seed;
+    run_training(pos);
+    runs.push_back(pos.out / "model");
+  }
+  const fs::path soup = test::temp_dir("trainer_avgpos_soup");
+  ASSERT_EQ(run_script("average-nets.py", {"--net", "position", soup, runs[0], runs[1]}), 0);
+  const NpzArchive w1 = read_npz(runs[0] / "model.npz"), w2 = read_npz(runs[1] / "model.npz");
+  const NpzArchive ws = read_npz(soup / "model.npz");
+  ASSERT_EQ(ws.size(), w1.size());
+  const std::vector<float> h1 = w1.at("position.joint_head.weight").to_floats();
+  const std::vector<float> h2 = w2.at("position.joint_head.weight").to_floats();
+  const std::vector<float> hs = ws.at("position.joint_head.weight").to_floats();
+  ASSERT_EQ(hs.size(), h1.size());
+  ASSERT_NE(h1, h2);
+  for (std::size_t i = 0; i < hs.size(); ++i) EXPECT_FLOAT_EQ(hs[i], 0.5f * (h1[i] + h2[i])) << i;
+  EXPECT_EQ(ws.at("rotation.head.weight").data, w1.at("rotation.head.weight").data);
+  EXPECT_EQ(SolverModel::load(soup).num_joints(), 31);
+  EXPECT_EQ(load_json(soup / "model.json")["extra"]["averaged"]["net"], "position");
+
+  // The default net is the rotation net: these position nets differ, so refused.
+  const fs::path refused = test::temp_dir("trainer_avgpos_refused");
+  EXPECT_NE(run_script("average-nets.py", {refused, runs[0], runs[1]}), 0);
+  // An unknown net is refused too; neither wrote anything.
+  EXPECT_NE(run_script("average-nets.py", {"--net", "joint", refused, runs[0], runs[1]}), 0);
+  EXPECT_FALSE(fs::exists(refused / "model.npz"));
+}
+
 TEST(Trainer, RelativeRotationInputsFromScratch) {
   TrainOptions o = tiny_options(test::temp_dir("trainer_rel_scratch"));
   o.rotation_relative = true;
