@@ -7,6 +7,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <initializer_list>
+#include <string>
+#include <vector>
 
 #include "openmocap/core/error.hpp"
 #include "openmocap/core/file.hpp"
@@ -294,6 +297,32 @@ TEST(Trainer, LogStateExportResumeAndDeterminism) {
   EXPECT_THROW(run_training(fresh), Error);  // nothing to make fresh
 }
 
+// One-epoch runs of `stage` from `init`, one per seed: what average-nets.py
+// averages (same init, different seeds, so different nets).
+std::vector<fs::path> one_epoch_runs(const fs::path& init, const std::string& stage, const std::string& name,
+                                     std::initializer_list<std::uint64_t> seeds) {
+  std::vector<fs::path> runs;
+  for (const std::uint64_t seed : seeds) {
+    TrainOptions o = tiny_options(test::temp_dir(name + std::to_string(seed)));
+    o.stage = stage;
+    o.epochs = 1;
+    o.init = init;
+    o.seed = seed;
+    run_training(o);
+    runs.push_back(o.out / "model");
+  }
+  return runs;
+}
+
+// `array` of `soup` is the element-wise mean of that of a and b, which differ.
+void expect_mean_of_two(const NpzArchive& soup, const NpzArchive& a, const NpzArchive& b, const std::string& array) {
+  const std::vector<float> ha = a.at(array).to_floats(), hb = b.at(array).to_floats();
+  const std::vector<float> hs = soup.at(array).to_floats();
+  ASSERT_EQ(hs.size(), ha.size());
+  ASSERT_NE(ha, hb) << array << ": the two runs did not differ";
+  for (std::size_t i = 0; i < hs.size(); ++i) EXPECT_FLOAT_EQ(hs[i], 0.5f * (ha[i] + hb[i])) << array << " " << i;
+}
+
 // scripts/average-nets.py: the mean of the rotation nets of rotation-stage
 // runs from one init; the position net must be the same in all of them.
 TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
@@ -303,26 +332,13 @@ TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
     models.insert(models.begin(), out);
     return run_script("average-nets.py", models);
   };
-  std::vector<fs::path> runs;
-  for (const std::uint64_t seed : {11u, 12u}) {
-    TrainOptions rot = tiny_options(test::temp_dir("trainer_avg_rot" + std::to_string(seed)));
-    rot.stage = "rotation";
-    rot.epochs = 1;
-    rot.init = a / "model";
-    rot.seed = seed;
-    run_training(rot);
-    runs.push_back(rot.out / "model");
-  }
+  const std::vector<fs::path> runs = one_epoch_runs(a / "model", "rotation", "trainer_avg_rot", {11u, 12u});
   const fs::path soup = test::temp_dir("trainer_avg_soup");
   ASSERT_EQ(average_nets(soup, runs), 0);
   const NpzArchive w1 = read_npz(runs[0] / "model.npz"), w2 = read_npz(runs[1] / "model.npz");
   const NpzArchive ws = read_npz(soup / "model.npz");
   ASSERT_EQ(ws.size(), w1.size());
-  const std::vector<float> h1 = w1.at("rotation.head.weight").to_floats(), h2 = w2.at("rotation.head.weight").to_floats();
-  const std::vector<float> hs = ws.at("rotation.head.weight").to_floats();
-  ASSERT_EQ(hs.size(), h1.size());
-  ASSERT_NE(h1, h2);  // different seeds, different nets
-  for (std::size_t i = 0; i < hs.size(); ++i) EXPECT_FLOAT_EQ(hs[i], 0.5f * (h1[i] + h2[i])) << i;
+  expect_mean_of_two(ws, w1, w2, "rotation.head.weight");
   EXPECT_EQ(ws.at("rotation.head.weight").dtype, "<f4");
   EXPECT_EQ(ws.at("position.joint_head.weight").data, w1.at("position.joint_head.weight").data);
   // It loads; its card counts both runs' time and awaits eval for metrics.
@@ -357,27 +373,13 @@ TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
 TEST(Trainer, AverageNetsMeansThePositionNetsWithNetPosition) {
   const fs::path a = test::temp_dir("trainer_avgpos_init");
   run_training(tiny_options(a));
-  std::vector<fs::path> runs;
-  for (const std::uint64_t seed : {21u, 22u}) {
-    TrainOptions pos = tiny_options(test::temp_dir("trainer_avgpos_run" + std::to_string(seed)));
-    pos.stage = "position";
-    pos.epochs = 1;
-    pos.init = a / "model";
-    pos.seed = seed;
-    run_training(pos);
-    runs.push_back(pos.out / "model");
-  }
+  const std::vector<fs::path> runs = one_epoch_runs(a / "model", "position", "trainer_avgpos_run", {21u, 22u});
   const fs::path soup = test::temp_dir("trainer_avgpos_soup");
   ASSERT_EQ(run_script("average-nets.py", {"--net", "position", soup, runs[0], runs[1]}), 0);
   const NpzArchive w1 = read_npz(runs[0] / "model.npz"), w2 = read_npz(runs[1] / "model.npz");
   const NpzArchive ws = read_npz(soup / "model.npz");
   ASSERT_EQ(ws.size(), w1.size());
-  const std::vector<float> h1 = w1.at("position.joint_head.weight").to_floats();
-  const std::vector<float> h2 = w2.at("position.joint_head.weight").to_floats();
-  const std::vector<float> hs = ws.at("position.joint_head.weight").to_floats();
-  ASSERT_EQ(hs.size(), h1.size());
-  ASSERT_NE(h1, h2);
-  for (std::size_t i = 0; i < hs.size(); ++i) EXPECT_FLOAT_EQ(hs[i], 0.5f * (h1[i] + h2[i])) << i;
+  expect_mean_of_two(ws, w1, w2, "position.joint_head.weight");
   EXPECT_EQ(ws.at("rotation.head.weight").data, w1.at("rotation.head.weight").data);
   EXPECT_EQ(SolverModel::load(soup).num_joints(), 31);
   EXPECT_EQ(load_json(soup / "model.json")["extra"]["averaged"]["net"], "position");
