@@ -15,6 +15,7 @@ refinement until `openmocap refine-calibrate --write-card`.
 
 Only the Python standard library: an .npz is a zip of .npy members.
 """
+import argparse
 import ast
 import os
 import struct
@@ -34,6 +35,13 @@ NETS = ("rotation", "position")
 
 def fail(msg):
     tool_fail("average-nets", msg)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with the scripts' one error line and exit code 1 (argparse's own is 2)."""
+
+    def error(self, message):
+        fail(f"{message} (average-nets.py --help)")
 
 
 def parse_npy(where, raw):
@@ -82,21 +90,14 @@ def mean_array(where, raws):
 
 
 def main():
-    usage = "usage: average-nets.py [--net rotation|position] OUT_DIR MODEL_DIR MODEL_DIR [MODEL_DIR...]"
-    args = sys.argv[1:]
-    net = "rotation"
-    if args and (args[0] == "--net" or args[0].startswith("--net=")):
-        if args[0] == "--net":
-            if len(args) < 2:
-                fail(f"--net needs a value (rotation or position); {usage}")
-            net, args = args[1], args[2:]
-        else:
-            net, args = args[0][len("--net="):], args[1:]
-        if net not in NETS:
-            fail(f"--net {net!r} is not known (rotation or position)")
-    if len(args) < 3 or any(a.startswith("--") for a in args):
-        fail(usage)
-    out_dir, dirs = args[0], args[1:]
+    parser = ArgumentParser(prog="average-nets.py", description="Average one net over runs of one stage from one init.")
+    parser.add_argument("--net", choices=NETS, default="rotation", help="the net to average (default rotation)")
+    parser.add_argument("out_dir", metavar="OUT_DIR")
+    parser.add_argument("dirs", metavar="MODEL_DIR", nargs="+")
+    args = parser.parse_args()
+    if len(args.dirs) < 2:
+        parser.error("one model is not an average: give two MODEL_DIRs or more")
+    net, out_dir, dirs = args.net, args.out_dir, args.dirs
     prefix = net + "."
     cards = [load_card(d) for d in dirs]
     for d, c in zip(dirs[1:], cards[1:]):
