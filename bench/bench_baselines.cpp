@@ -65,7 +65,7 @@ void BM_IkFrameCold(benchmark::State& state) {
 BENCHMARK(BM_IkFrameCold)->Unit(benchmark::kMillisecond);
 
 void BM_NeighbourFill(benchmark::State& state) {
-  const int F = 300, K = subject().markers();
+  const int F = 300;
   std::vector<Vec3> pos;
   std::vector<std::uint8_t> vis;
   std::mt19937 rng(4);

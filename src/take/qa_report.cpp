@@ -291,7 +291,7 @@ Json qa_report(const Take& t, const TakeSolution& s, const std::vector<std::stri
   take["markers"] = K;
   Json summary;
   summary["samples"] = static_cast<std::int64_t>(F) * K;
-  summary["missing_percent"] = F * K ? r6(100.0 * static_cast<double>(missing_total) / (static_cast<double>(F) * K)) : 0.0;
+  summary["missing_percent"] = F > 0 && K > 0 ? r6(100.0 * static_cast<double>(missing_total) / (static_cast<double>(F) * K)) : 0.0;
   summary["filled_samples"] = filled_total;
   summary["unfilled_samples"] = missing_total - filled_total;
   std::vector<double> tmp = all_res;

@@ -49,7 +49,7 @@ TEST(NeighbourFill, RigidFillIsExactForARigidlyMovingMarker) {
       const size_t i = f * K + k;
       EXPECT_TRUE(r.filled[i]);
       EXPECT_LT((r.positions[i] - truth[i]).norm(), 1e-9) << "frame " << f << " marker " << k;
-      if (!vis[i] || !pos[i].allFinite()) EXPECT_EQ(r.rule[i], FillRule::Rigid);
+      if (!vis[i] || !pos[i].allFinite()) { EXPECT_EQ(r.rule[i], FillRule::Rigid); }
     }
   EXPECT_EQ(r.rule[17 * K + 2], FillRule::Rigid);
   EXPECT_GT(r.count[static_cast<int>(FillRule::Rigid)], 10);

@@ -68,8 +68,9 @@ TEST(MakeHumanWeights, BlendingFollowsMakeHuman) {
     if (t.path.find("universal-") != std::string::npos) sum_universal += t.weight;
     if (t.path.find("maxheight") != std::string::npos) h += t.weight;
     if (t.path.find("uncommonproportions") != std::string::npos) p += t.weight;
-    if (t.path == "targets/macrodetails/universal-male-old-averagemuscle-maxweight.target.gz")
+    if (t.path == "targets/macrodetails/universal-male-old-averagemuscle-maxweight.target.gz") {
       EXPECT_NEAR(t.weight, 0.5 * 0.5, 1e-12);
+    }
   }
   EXPECT_NEAR(sum_universal, 1.0, 1e-12);
   EXPECT_NEAR(h, 1.0, 1e-12);

@@ -188,20 +188,20 @@ TEST_P(MarkerAttachment, AnatomicalDistancesAndSides) {
     // Sides: left markers on +X (the head markers only a few cm off the midline).
     const double sx = L ? 1 : -1;
     for (const std::string& n : {fhd, bhd, ank, kne, sho, fwt, bwt, elb, toe, thi, shn})
-      if (marker(n.c_str())) EXPECT_GT(sx * marker(n.c_str())->rest_position.x(), 0.02) << n;
+      if (marker(n.c_str())) { EXPECT_GT(sx * marker(n.c_str())->rest_position.x(), 0.02) << n; }
     // Front / back (-Y front).
-    if (marker(fhd.c_str())) EXPECT_LT(marker(fhd.c_str())->rest_position.y(), J("Head").y() - 0.04) << fhd;
-    if (marker(bhd.c_str())) EXPECT_GT(marker(bhd.c_str())->rest_position.y(), J("Head").y() + 0.03) << bhd;
-    if (marker(fwt.c_str())) EXPECT_LT(marker(fwt.c_str())->rest_position.y(), J("Hips").y() - 0.04) << fwt;
-    if (marker(bwt.c_str())) EXPECT_GT(marker(bwt.c_str())->rest_position.y(), J("Hips").y() + 0.03) << bwt;
-    if (marker(toe.c_str())) EXPECT_LT(marker(toe.c_str())->rest_position.y(), J(foot.c_str()).y() - 0.05) << toe;
+    if (marker(fhd.c_str())) { EXPECT_LT(marker(fhd.c_str())->rest_position.y(), J("Head").y() - 0.04) << fhd; }
+    if (marker(bhd.c_str())) { EXPECT_GT(marker(bhd.c_str())->rest_position.y(), J("Head").y() + 0.03) << bhd; }
+    if (marker(fwt.c_str())) { EXPECT_LT(marker(fwt.c_str())->rest_position.y(), J("Hips").y() - 0.04) << fwt; }
+    if (marker(bwt.c_str())) { EXPECT_GT(marker(bwt.c_str())->rest_position.y(), J("Hips").y() + 0.03) << bwt; }
+    if (marker(toe.c_str())) { EXPECT_LT(marker(toe.c_str())->rest_position.y(), J(foot.c_str()).y() - 0.05) << toe; }
     for (const std::string& n : {hee, hel})
-      if (marker(n.c_str())) EXPECT_GT(marker(n.c_str())->rest_position.y(), J(foot.c_str()).y() + 0.02) << n;
-    if (marker(elb.c_str())) EXPECT_GT(marker(elb.c_str())->rest_position.y(), J(fore.c_str()).y()) << elb << " (olecranon, behind)";
+      if (marker(n.c_str())) { EXPECT_GT(marker(n.c_str())->rest_position.y(), J(foot.c_str()).y() + 0.02) << n; }
+    if (marker(elb.c_str())) { EXPECT_GT(marker(elb.c_str())->rest_position.y(), J(fore.c_str()).y()) << elb << " (olecranon, behind)"; }
     // Heights.
-    if (marker(sho.c_str())) EXPECT_GT(marker(sho.c_str())->rest_position.z(), J(arm.c_str()).z()) << sho;
-    if (marker(kne.c_str())) EXPECT_NEAR(marker(kne.c_str())->rest_position.z(), J(leg.c_str()).z(), 0.04) << kne;
-    if (marker(ank.c_str())) EXPECT_NEAR(marker(ank.c_str())->rest_position.z(), J(foot.c_str()).z(), 0.04) << ank;
+    if (marker(sho.c_str())) { EXPECT_GT(marker(sho.c_str())->rest_position.z(), J(arm.c_str()).z()) << sho; }
+    if (marker(kne.c_str())) { EXPECT_NEAR(marker(kne.c_str())->rest_position.z(), J(leg.c_str()).z(), 0.04) << kne; }
+    if (marker(ank.c_str())) { EXPECT_NEAR(marker(ank.c_str())->rest_position.z(), J(foot.c_str()).z(), 0.04) << ank; }
   }
   in("C7", "Neck", 2, 10);
   in("T10", "Spine", 3, 15);
@@ -217,7 +217,7 @@ TEST_P(MarkerAttachment, AnatomicalDistancesAndSides) {
   if (marker("RBAC")) {
     EXPECT_GT(marker("RBAC")->rest_position.y(), J("Spine1").y() + 0.03) << "RBAC behind";
   }
-  if (marker("ARIEL")) EXPECT_GT(marker("ARIEL")->rest_position.z(), body->height() - 0.03) << "ARIEL on top";
+  if (marker("ARIEL")) { EXPECT_GT(marker("ARIEL")->rest_position.z(), body->height() - 0.03) << "ARIEL on top"; }
 }
 
 TEST_P(MarkerAttachment, MarkersFollowThePose) {
@@ -263,8 +263,9 @@ TEST_P(MarkerAttachment, MarkersFollowThePose) {
     EXPECT_LT((out[i] - expect).norm(), 2e-4) << m.name;
     // And close to the interpolated skinned surface (LBS is not linear in the corners' rest positions,
     // but nearly so on a small triangle).
-    if (layout->marker(i).name == "LFHD" || layout->marker(i).name == "LKNE" || layout->marker(i).name == "STRN")
+    if (layout->marker(i).name == "LFHD" || layout->marker(i).name == "LKNE" || layout->marker(i).name == "STRN") {
       EXPECT_LT((out[i] - m.rest_position).norm(), 1e-5) << m.name << " does not move";
+    }
   }
 }
 

@@ -111,8 +111,8 @@ TEST(Skinning, BendingTheElbowMovesOnlyTheForearm) {
   for (int i = 0; i < b->vertex_count(); ++i) {
     const int d = b->vertex_dominant_joint[i];
     const float moved = (ws.vertices[i] - b->rest_vertices[i]).norm();
-    if (d == hand) ASSERT_GT(moved, 0.1f);
-    if (d == joint(*b, "RightArm") || d == joint(*b, "LeftUpLeg") || d == joint(*b, "Head")) ASSERT_LT(moved, 1e-6f);
+    if (d == hand) { ASSERT_GT(moved, 0.1f); }
+    if (d == joint(*b, "RightArm") || d == joint(*b, "LeftUpLeg") || d == joint(*b, "Head")) { ASSERT_LT(moved, 1e-6f); }
   }
   // the hand joint goes to +Y (rotation about +Z turns +X into +Y)
   EXPECT_GT(pose.positions[hand].y(), 0.2);

@@ -63,7 +63,7 @@ TEST(Corruption, FlagsAndPositionsAreConsistent) {
   auto r = corrupt_markers(F, K, clean.data(), traced.data(), o);
   size_t shifted = 0;
   for (size_t i = 0; i < traced.size(); ++i) {
-    if (!traced[i]) EXPECT_FALSE(r.visible[i]) << i;  // ray tracing always wins
+    if (!traced[i]) { EXPECT_FALSE(r.visible[i]) << i; } // ray tracing always wins
     if (!r.visible[i]) {
       EXPECT_TRUE(r.positions[i].isZero()) << i;
       EXPECT_FALSE(r.shifted[i]);
@@ -174,7 +174,7 @@ TEST(Corruption, LongGapsMimicTheGivenLengthsAndFraction) {
   // so the measured mean gap matches the distribution's mean.
   EXPECT_NEAR(s.mean_gap_frames(), o.gap_lengths.mean(), 0.6);
   for (auto& [len, n] : s.gap_lengths)
-    if (len != 45) EXPECT_TRUE(counts.count(len)) << "unexpected gap length " << len;  // 45 may be cut at the end
+    if (len != 45) { EXPECT_TRUE(counts.count(len)) << "unexpected gap length " << len; } // 45 may be cut at the end
 }
 
 TEST(Corruption, BadOptionsThrow) {

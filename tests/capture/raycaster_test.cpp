@@ -210,7 +210,7 @@ TEST(Raycaster, RigidPartsGiveTheSameHitsAsAPlainMesh) {
       const RayHit hb = brute->nearest_hit(from, dir, 10.f), hr = rigid->nearest_hit(from, dir, 10.f);
       hits += hb.hit();
       EXPECT_EQ(hr.triangle, hb.triangle) << "frame " << f << " ray " << r;
-      if (hb.hit() && hr.hit()) EXPECT_NEAR(hr.t, hb.t, 1e-4f);
+      if (hb.hit() && hr.hit()) { EXPECT_NEAR(hr.t, hb.t, 1e-4f); }
     }
   }
   // The rays really meet the moved parts (no vacuous pass).

@@ -125,7 +125,7 @@ TEST(CliInfo, BrokenC3dSamplesNeverCrash) {
     if (ext != ".c3d" && ext != ".C3D") continue;
     auto r = info(e.path(), dir / ("c" + std::to_string(n++) + ".json"));
     EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 1) << e.path() << " exit " << r.exit_code << "\n" << r.output;
-    if (r.exit_code == 1) EXPECT_NE(r.output.find(e.path().filename().string()), std::string::npos) << r.output;
+    if (r.exit_code == 1) { EXPECT_NE(r.output.find(e.path().filename().string()), std::string::npos) << r.output; }
   }
   EXPECT_GT(n, 40);
 }

@@ -57,7 +57,7 @@ TEST(CliConvertMarkers, C3dToTrcToC3d) {
   }
   // Observed TRC samples must not come back as "filled" (residual 0).
   for (std::size_t i = 0; i < b.residual.size(); ++i)
-    if (b.visible[i]) ASSERT_GT(b.residual[i], 0.0f) << i;
+    if (b.visible[i]) { ASSERT_GT(b.residual[i], 0.0f) << i; }
 }
 
 TEST(CliConvertMarkers, TrcUnitsUpAndCut) {
@@ -104,7 +104,7 @@ TEST(CliConvertMarkers, C3dRewriteKeepsEverything) {
   ASSERT_EQ(c.frames, 10);
   EXPECT_EQ(c.first_frame, a.first_frame + 5);
   EXPECT_EQ(c.point(0, 0), a.point(5, 0));
-  if (a.analog_channels > 0) EXPECT_EQ(c.analog(0, 0), a.analog(5 * a.analog_samples_per_frame, 0));
+  if (a.analog_channels > 0) { EXPECT_EQ(c.analog(0, 0), a.analog(5 * a.analog_samples_per_frame, 0)); }
 }
 
 TEST(CliConvertMarkers, InfoOnTrc) {

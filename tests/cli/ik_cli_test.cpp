@@ -54,7 +54,7 @@ TEST(CliIk, SolvesTheDemoTakeWithBothCalibrations) {
     EXPECT_TRUE(std::isfinite(jpe));
     EXPECT_GT(jpe, 0.0);
     // Ground-truth calibration on the demo's clean-ish markers: a few cm at most.
-    if (std::string(calib) == "gt") EXPECT_LT(jpe, 5.0);
+    if (std::string(calib) == "gt") { EXPECT_LT(jpe, 5.0); }
     EXPECT_TRUE(j["neighbour_fill"].contains("marker_occluded_cm"));
     const MotionFile m = read_bvh(bvh);
     EXPECT_EQ(m.motion.frames, 40);

@@ -68,8 +68,9 @@ TEST(CliSynth, ShardsManifestDeterminismAndShardSplit) {
   for (const char* split : {"train", "val", "test"}) {
     for (const auto& t : m["splits"]["motions"][split])
       for (const char* other : {"train", "val", "test"})
-        if (std::string(other) != split)
+        if (std::string(other) != split) {
           for (const auto& u : m["splits"]["motions"][other]) EXPECT_NE(t, u);
+        }
   }
 
   // npz keys, dtypes, shapes (F=40, K=41 cmu41 markers, J=31 joints).

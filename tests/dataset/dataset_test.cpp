@@ -241,8 +241,8 @@ TEST(Synth, TinyProceduralRunWritesReadableShards) {
     } else if (!sh.shifted[i]) {
       EXPECT_EQ(m1[2], sh.M[i * 3 + 2]);
     }
-    if (sh.ray_occluded[i]) EXPECT_EQ(sh.visible[i], 0);
-    if (!sh.ray_occluded[i]) EXPECT_GE(sh.cameras[i], 2);
+    if (sh.ray_occluded[i]) { EXPECT_EQ(sh.visible[i], 0); }
+    if (!sh.ray_occluded[i]) { EXPECT_GE(sh.cameras[i], 2); }
   }
   // Root translation is joint 0's world position; J_R is a rotation.
   for (int a = 0; a < 3; ++a) EXPECT_NEAR(sh.root_t[a], sh.J_t[a], 1e-5);

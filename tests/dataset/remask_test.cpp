@@ -73,8 +73,11 @@ TEST(Remask, RandomOnlyIsTheCorruptionOfTheCleanMarkersWithNoRays) {
   EXPECT_NEAR(r.occluded_fraction(), expected_clipped_half_normal_mean(0.2), 0.03);
   for (size_t i = 0; i < r.visible.size(); ++i)
     for (int a = 0; a < 3; ++a) {
-      if (!r.visible[i]) ASSERT_EQ(r.M1[i * 3 + a], 0.f);
-      else if (!r.shifted[i]) ASSERT_EQ(r.M1[i * 3 + a], s.M[i * 3 + a]);
+      if (!r.visible[i]) {
+        ASSERT_EQ(r.M1[i * 3 + a], 0.f);
+      } else if (!r.shifted[i]) {
+        ASSERT_EQ(r.M1[i * 3 + a], s.M[i * 3 + a]);
+      }
     }
   EXPECT_EQ(r.M, s.M);
   EXPECT_EQ(r.J_t, s.J_t);

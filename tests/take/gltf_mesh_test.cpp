@@ -100,7 +100,7 @@ SkinCheck check_skin(const tinygltf::Model& m, int joints, int vertices) {
   const auto& prim = m.meshes[0].primitives.at(0);
   for (const char* a : {"POSITION", "NORMAL", "JOINTS_0", "WEIGHTS_0"}) {
     EXPECT_TRUE(prim.attributes.count(a)) << a;
-    if (prim.attributes.count(a)) EXPECT_EQ(static_cast<int>(m.accessors[prim.attributes.at(a)].count), vertices) << a;
+    if (prim.attributes.count(a)) { EXPECT_EQ(static_cast<int>(m.accessors[prim.attributes.at(a)].count), vertices) << a; }
   }
   const auto& pos = m.accessors[prim.attributes.at("POSITION")];
   EXPECT_EQ(pos.minValues.size(), 3u);

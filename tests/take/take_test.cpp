@@ -230,7 +230,7 @@ void check_qa(const std::string& reconstruction, const std::string& layout) {
       EXPECT_EQ(m["filled"], 0) << m["name"];
     }
     // Clean markers reconstruct to well under a millimetre.
-    if (k != spike && k != a && k != b) EXPECT_LT(m["residual_m"]["median"].get<double>(), 1e-4) << m["name"];
+    if (k != spike && k != a && k != b) { EXPECT_LT(m["residual_m"]["median"].get<double>(), 1e-4) << m["name"]; }
   }
   EXPECT_EQ(r["summary"]["filled_samples"], 20);
   EXPECT_EQ(r["summary"]["unfilled_samples"], 1);
@@ -334,7 +334,7 @@ TEST(TakeExport, GltfLoadsBackWithTinygltf) {
     const bool ok = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, p.string())
                            : loader.LoadASCIIFromFile(&m, &err, &warn, p.string());
     ASSERT_TRUE(ok) << err;
-    if (!binary) EXPECT_NE(read_file(p).find("data:application/octet-stream;base64,"), std::string::npos);
+    if (!binary) { EXPECT_NE(read_file(p).find("data:application/octet-stream;base64,"), std::string::npos); }
     ASSERT_EQ(static_cast<int>(m.nodes.size()), J);
     for (int j = 0; j < J; ++j) EXPECT_EQ(m.nodes[j].name, x.skeleton.name(j));
     EXPECT_EQ(m.nodes[0].children.size(), x.skeleton.children(0).size());
@@ -510,7 +510,7 @@ TEST(TakeRun, TrcYUpInputIsDetectedAndSolved) {
   EXPECT_EQ(r.take.labels.matched(), K);
   EXPECT_EQ(r.take.visible[5 * K + 3], 0);
   for (size_t i = 0; i < seq.positions.size(); ++i)
-    if (seq.visible[i]) ASSERT_LT((r.take.positions[i] - seq.positions[i]).norm(), 1e-4f) << i;
+    if (seq.visible[i]) { ASSERT_LT((r.take.positions[i] - seq.positions[i]).norm(), 1e-4f) << i; }
   // Not a C3D input: the filled C3D is built from the markers (layout names, mm, Z up).
   const C3dFile f = read_c3d(dir / "out" / "walk_filled.c3d");
   EXPECT_EQ(f.point_labels, model().config().marker_names);
