@@ -1,6 +1,12 @@
 // Exports of a solved take: BVH, glTF 2.0, filled C3D (exports.hpp).
 // This is the one translation unit with the tinygltf implementation (Debian
 // libtinygltf-dev is header-only; no stb: we write no images).
+// nlohmann/json comes first: the tinygltf implementation includes it inside
+// `#pragma GCC visibility push(hidden)`, and a first include there would give
+// Json hidden visibility in this unit only (-Wattributes on ModelCard, whose
+// Json fields come in through exports.hpp). Its include guard keeps it default.
+#include <nlohmann/json.hpp>
+
 #define TINYGLTF_IMPLEMENTATION
 #define TINYGLTF_NO_STB_IMAGE
 #define TINYGLTF_NO_STB_IMAGE_WRITE
