@@ -67,6 +67,10 @@ Runner register_train(CLI::App& app) {
   static std::vector<std::string> data;
   static std::string out, init;
   sub->add_option("--data", data, "Dataset folders (openmocap synth; manifest.json each)")->required()->expected(1, -1);
+  sub->add_option("--data-weight", o.data_weights,
+                  "Sampling weight of each --data folder, in their order (multiplies its frames' occlusion "
+                  "weights; default 1 each)")
+      ->expected(1, -1);
   sub->add_option("--out", out, "Folder for checkpoints, state.json, log.csv and the exported model/")->required();
   sub->add_option("--stage", o.stage, "position, rotation or both (one pass trains both nets)")
       ->check(CLI::IsMember({"position", "rotation", "both"}));

@@ -18,13 +18,15 @@ double OcclusionSampler::weight(double o) const {
   return 1.0 + options_.alpha * std::pow(o, options_.gamma);
 }
 
-int OcclusionSampler::add(const Shard& shard) { return add(shard.frame_occluded_fraction()); }
+int OcclusionSampler::add(const Shard& shard, double scale) { return add(shard.frame_occluded_fraction(), scale); }
 
-int OcclusionSampler::add(const std::vector<double>& fractions) {
+int OcclusionSampler::add(const std::vector<double>& fractions, double scale) {
+  if (!(scale > 0) || !std::isfinite(scale))
+    throw Error("sampler: a shard's weight scale must be a finite number > 0");
   const int s = shards_++;
   double total = cdf_.empty() ? 0.0 : cdf_.back();
   for (size_t f = 0; f < fractions.size(); ++f) {
-    total += weight(fractions[f]);
+    total += scale * weight(fractions[f]);
     cdf_.push_back(total);
     refs_.push_back({s, static_cast<int>(f)});
   }

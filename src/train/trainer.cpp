@@ -317,7 +317,16 @@ TrainSummary run_training(const TrainOptions& o) {
     o.shard_transform(s, name);
     s.check(name);
   };
-  for (const auto& d : o.data) {
+  if (!o.data_weights.empty() && o.data_weights.size() != o.data.size())
+    throw Error(fmt::format("train: {} --data-weight values for {} --data folders (give one per folder, or none)",
+                            o.data_weights.size(), o.data.size()));
+  for (size_t i = 0; i < o.data_weights.size(); ++i)
+    if (!(o.data_weights[i] > 0) || !std::isfinite(o.data_weights[i]))
+      throw Error(fmt::format("train: --data-weight {} (for {}) must be a finite number > 0", o.data_weights[i],
+                              o.data[i].string()));
+  for (size_t di = 0; di < o.data.size(); ++di) {
+    const fs::path& d = o.data[di];
+    const double folder_weight = o.data_weights.empty() ? 1.0 : o.data_weights[di];
     readers.push_back(std::make_unique<ShardReader>(d));
     const auto& r = *readers.back();
     const Json settings = r.manifest().value("settings", Json::object());
@@ -347,7 +356,7 @@ TrainSummary run_training(const TrainOptions& o) {
       for (int j = 0; j < s.joints; ++j) rest_joint_sum[j] += rj[j] - c;
       ++rest_count;
       if (o.max_train_frames > 0 && train_frames + s.frames > o.max_train_frames) continue;
-      sampler.add(s);
+      sampler.add(s, folder_weight);
       transform(s, name);
       TrainShard t;
       t.F = s.frames;
@@ -377,6 +386,7 @@ TrainSummary run_training(const TrainOptions& o) {
                            {"train_shards", n_train},
                            {"train_frames", f_train},
                            {"val_shards", n_val},
+                           {"sampling_weight", folder_weight},
                            {"body", settings.value("body", std::string())},
                            {"layout", lay},
                            {"rig", settings.value("rig_name", settings.value("rig", std::string()))},
@@ -521,7 +531,8 @@ TrainSummary run_training(const TrainOptions& o) {
   data_card["val_shards"] = static_cast<int>(val.shards.size());
   data_card["val_frames_per_epoch"] = val_used;
   data_card["missing_train_shards"] = missing_shards;
-  data_card["sampling"] = Json{{"rule", "OcclusionSampler w = 1 + alpha * o"}, {"alpha", o.occlusion_alpha}};
+  data_card["sampling"] = Json{{"rule", "OcclusionSampler w = folder sampling_weight * (1 + alpha * o)"},
+                               {"alpha", o.occlusion_alpha}};
   data_card["augmentation"] = Json{{"rotate_z", o.augment},
                                    {"translate_xy_m", o.augment ? o.translate_m : 0.0},
                                    {"mirror_p", can_mirror ? 0.5 : 0.0}};

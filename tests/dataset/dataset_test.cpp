@@ -212,6 +212,21 @@ TEST(Sampler, WeightsFollowTheDocumentedFormula) {
   EXPECT_THROW(empty.sample(rng), Error);
 }
 
+TEST(Sampler, ShardScaleMultipliesItsFramesWeights) {
+  OcclusionSampler s({9.0, 1.0});
+  s.add(std::vector<double>{0.0, 1.0}, 3.0);
+  s.add(std::vector<double>{0.0});
+  const double total = 3 * (1 + 10) + 1;
+  EXPECT_NEAR(s.probability(0), 3 / total, 1e-12);
+  EXPECT_NEAR(s.probability(1), 30 / total, 1e-12);
+  EXPECT_NEAR(s.probability(2), 1 / total, 1e-12);
+  int first = 0;
+  for (const FrameRef& r : s.sample(20000, 7)) first += r.shard == 0;
+  EXPECT_NEAR(first / 20000.0, 33 / total, 0.02);
+  for (double bad : {0.0, -1.0, std::nan(""), HUGE_VAL}) EXPECT_THROW(s.add(std::vector<double>{0.5}, bad), Error);
+  EXPECT_EQ(s.frames(), 3);  // a refused shard adds nothing
+}
+
 TEST(Synth, TinyProceduralRunWritesReadableShards) {
   OMC_REQUIRE_DATA();
   const auto dir = test::temp_dir("synth_lib");

@@ -407,6 +407,41 @@ TEST(Trainer, RelativeRotationInputsFromScratch) {
   EXPECT_TRUE(SolverModel::load(o.out / "model").config().rotation_relative);
 }
 
+TEST(Trainer, DataWeightsAreRelativeAndRecordedPerFolder) {
+  // One weight for every folder changes nothing (2 is exact in binary, so
+  // the sampler draws the very same frames): the weights are relative.
+  const fs::path a = test::temp_dir("trainer_w1"), b = test::temp_dir("trainer_w2");
+  run_training(tiny_options(a));
+  TrainOptions wb = tiny_options(b);
+  wb.data_weights = {2.0};
+  run_training(wb);
+  const NpzArchive na = read_npz(a / "model" / "model.npz"), nb = read_npz(b / "model" / "model.npz");
+  for (const auto& [k, v] : na) EXPECT_EQ(v.data, nb.at(k).data) << k;
+  EXPECT_EQ(SolverModel::load(b / "model").card().data["folders"].at(0)["sampling_weight"], 2.0);
+  EXPECT_EQ(SolverModel::load(a / "model").card().data["folders"].at(0)["sampling_weight"], 1.0);
+
+  // Different weights for two folders draw different frames, and the card
+  // says which folder had which.
+  const fs::path c = test::temp_dir("trainer_w3");
+  TrainOptions wc = tiny_options(c);
+  wc.data = {test::tiny_dataset(), test::tiny_dataset()};
+  wc.data_weights = {1.0, 5.0};
+  run_training(wc);
+  const Json folders = SolverModel::load(c / "model").card().data["folders"];
+  ASSERT_EQ(folders.size(), 2u);
+  EXPECT_EQ(folders.at(0)["sampling_weight"], 1.0);
+  EXPECT_EQ(folders.at(1)["sampling_weight"], 5.0);
+  const fs::path e = test::temp_dir("trainer_w4");
+  TrainOptions we = wc;
+  we.out = e;
+  we.data_weights = {1.0, 1.0};
+  run_training(we);
+  const NpzArchive nc = read_npz(c / "model" / "model.npz"), ne = read_npz(e / "model" / "model.npz");
+  bool any_differs = false;
+  for (const auto& [k, v] : nc) any_differs = any_differs || v.data != ne.at(k).data;
+  EXPECT_TRUE(any_differs);
+}
+
 TEST(Trainer, BadOptions) {
   TrainOptions o = tiny_options(test::temp_dir("trainer_bad"));
   o.stage = "nonsense";
@@ -418,6 +453,12 @@ TEST(Trainer, BadOptions) {
   o = tiny_options(test::temp_dir("trainer_bad3"));
   o.data = {test::temp_dir("no_manifest")};
   EXPECT_THROW(run_training(o), Error);
+  // --data-weight: one per folder, each finite and > 0.
+  for (const std::vector<double>& w : std::vector<std::vector<double>>{{1.0, 2.0}, {0.0}, {-1.0}, {std::nan("")}}) {
+    o = tiny_options(test::temp_dir("trainer_bad4"));
+    o.data_weights = w;
+    EXPECT_THROW(run_training(o), Error);
+  }
 }
 
 TEST(TakeSolve, LabelMapping) {

@@ -7,7 +7,9 @@
 // `visible`), and is drawn with probability w / sum(w). Defaults alpha = 9,
 // gamma = 1: a frame with every marker hidden is drawn 10 times as often as
 // a fully visible one, a frame with 20 % hidden 2.8 times. alpha = 0 is
-// uniform sampling.
+// uniform sampling. A shard may be added with a weight `scale` that
+// multiplies the weights of all its frames (train --data-weight: e.g. more
+// of the folders whose poses are captured ones, fewer of the jittered ones).
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -29,10 +31,11 @@ struct FrameRef {
 class OcclusionSampler {
  public:
   explicit OcclusionSampler(OcclusionSamplerOptions options = {});
-  /// Adds one shard's frames (frame_occluded_fraction()); returns its index.
-  int add(const Shard& shard);
+  /// Adds one shard's frames (frame_occluded_fraction()), each weight times
+  /// `scale` (finite, > 0; else omc::Error); returns its index.
+  int add(const Shard& shard, double scale = 1.0);
   /// Adds per-frame occluded fractions directly (each in [0, 1]).
-  int add(const std::vector<double>& frame_occluded_fraction);
+  int add(const std::vector<double>& frame_occluded_fraction, double scale = 1.0);
 
   std::int64_t frames() const { return static_cast<std::int64_t>(refs_.size()); }
   /// Normalised probability of frame i (in the order added).

@@ -35,6 +35,12 @@ using ShardTransform = std::function<void(Shard& shard, const std::string& file)
 
 struct TrainOptions {
   std::vector<std::filesystem::path> data;  ///< dataset folders (manifest.json each)
+  /// Sampling weight of each `data` folder: its frames' OcclusionSampler
+  /// weights are multiplied by it (empty: 1 for every folder; else one
+  /// finite value > 0 per folder). E.g. weight the folders of captured poses
+  /// up against the pose-jittered ones, which outnumber them 13 to 1
+  /// (docs/RESULTS.md "The rotation net on real poses only").
+  std::vector<double> data_weights;
   std::filesystem::path out;                ///< checkpoint, state, log.csv, model/
   std::string stage = "both";               ///< position | rotation | both
   bool resume = false;                      ///< continue from <out>/checkpoint.pt
