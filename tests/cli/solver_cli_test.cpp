@@ -311,6 +311,12 @@ TEST(CliSolver, SolveBadInputsExitOne) {
   r = test::run_command(cli() + " train --data " + quote(f.data) + " --out " + quote(f.root / "r2") +
                         " --stage rotation --epochs 1 --no-progress");
   EXPECT_EQ(r.exit_code, 1) << r.output;
+  for (const std::string w : {"1 2", "0", "nan"}) {
+    r = test::run_command(cli() + " train --data " + quote(f.data) + " --data-weight " + w + " --out " +
+                          quote(f.root / "r3") + " --epochs 1 --no-progress");
+    EXPECT_EQ(r.exit_code, 1) << w << ": " << r.output;
+    EXPECT_NE(r.output.find("--data-weight"), std::string::npos) << w << ": " << r.output;
+  }
 }
 
 TEST(CliSolver, DemoSolvesWithAModel) {
