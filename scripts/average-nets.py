@@ -89,6 +89,21 @@ def mean_array(where, raws):
     return head + out.tobytes()
 
 
+def own_training_time(cards):
+    """The runs' training time, each run once.
+
+    A card's training_time_s is its own run's so far (extra.init holds the lineage's).
+    Snapshots of one run (exports of successive epochs, one training command) each
+    carry that run's time up to their epoch: the run counts once, at its latest
+    snapshot, or a soup of 24 snapshots of two runs would claim 24 runs' minutes.
+    """
+    by_run = {}
+    for i, c in enumerate(cards):
+        key = c.get("command") or f"(no command) {i}"
+        by_run[key] = max(by_run.get(key, 0), c.get("training_time_s", 0))
+    return sum(by_run.values())
+
+
 def main():
     parser = ArgumentParser(prog="average-nets.py", description="Average one net over runs of one stage from one init.")
     parser.add_argument("--net", choices=NETS, default="rotation", help="the net to average (default rotation)")
@@ -146,8 +161,7 @@ def main():
     card["metrics"] = {}
     card.pop("segment_refine", None)
     card.pop("segment_refine_calibration", None)
-    # A card's training_time_s is its own runs' (extra.init holds the lineage's): all of them.
-    card["training_time_s"] = sum(c.get("training_time_s", 0) for c in cards)
+    card["training_time_s"] = own_training_time(cards)
     save_card(out_dir, card)
     print(f"average-nets: wrote {out_dir}/model.npz ({averaged} {net} arrays averaged over {len(dirs)} models)")
 

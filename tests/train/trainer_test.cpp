@@ -352,6 +352,26 @@ TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
   EXPECT_TRUE(cs["metrics"].empty());
   EXPECT_EQ(cs["extra"]["init"], c1["extra"]["init"]);
 
+  // Two snapshots of one run (its exports after two epochs: one command, the later
+  // with more time so far) and another run: the first run's time counts once, at
+  // its latest snapshot.
+  const double t1 = c1["training_time_s"].get<double>(), t2 = c2["training_time_s"].get<double>();
+  std::vector<fs::path> snapshots;
+  for (const double fraction : {0.5, 1.0}) {
+    const fs::path s = test::temp_dir("trainer_avg_snapshot");
+    fs::copy(runs[0], s, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+    Json card = c1;
+    card["command"] = "openmocap train --out run11 --seed 11";
+    card["training_time_s"] = fraction * t1;
+    save_json(s / "model.json", card);
+    snapshots.push_back(s);
+  }
+  const fs::path soup3 = test::temp_dir("trainer_avg_soup3");
+  ASSERT_EQ(average_nets(soup3, {snapshots[0], snapshots[1], runs[1]}), 0);
+  const Json c3 = load_json(soup3 / "model.json");
+  EXPECT_DOUBLE_EQ(c3["training_time_s"].get<double>(), t1 + t2);
+  EXPECT_EQ(c3["extra"]["averaged"]["models"].size(), 3u);
+
   // The init itself did not start from that init: refused, nothing written.
   const fs::path refused = test::temp_dir("trainer_avg_refused");
   EXPECT_NE(average_nets(refused, {runs[0], a / "model"}), 0);
