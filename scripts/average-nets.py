@@ -18,6 +18,7 @@ Only the Python standard library: an .npz is a zip of .npy members.
 import argparse
 import ast
 import os
+import shlex
 import struct
 import sys
 import zipfile
@@ -89,17 +90,32 @@ def mean_array(where, raws):
     return head + out.tobytes()
 
 
+def run_folder(command):
+    """The --out folder of a training command: one run, whatever it was resumed with."""
+    try:
+        words = shlex.split(command)
+    except ValueError:
+        return command
+    for i, w in enumerate(words):
+        if w == "--out" and i + 1 < len(words):
+            return words[i + 1]
+        if w.startswith("--out="):
+            return w[len("--out="):]
+    return command
+
+
 def own_training_time(cards):
     """The runs' training time, each run once.
 
-    A card's training_time_s is its own run's so far (extra.init holds the lineage's).
-    Snapshots of one run (exports of successive epochs, one training command) each
-    carry that run's time up to their epoch: the run counts once, at its latest
-    snapshot, or a soup of 24 snapshots of two runs would claim 24 runs' minutes.
+    A card's training_time_s is its own run's so far (extra.init holds the lineage's;
+    a resumed run's includes the time before the resume). Snapshots of one run
+    (exports of successive epochs into one --out folder) each carry that run's time
+    up to their epoch: the run counts once, at its latest snapshot, or a soup of 24
+    snapshots of two runs would claim 24 runs' minutes.
     """
     by_run = {}
     for i, c in enumerate(cards):
-        key = c.get("command") or f"(no command) {i}"
+        key = run_folder(c["command"]) if c.get("command") else f"(no command) {i}"
         by_run[key] = max(by_run.get(key, 0), c.get("training_time_s", 0))
     return sum(by_run.values())
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <initializer_list>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "openmocap/core/error.hpp"
@@ -352,16 +353,17 @@ TEST(Trainer, AverageNetsMeansTheRotationNetsOfOneInit) {
   EXPECT_TRUE(cs["metrics"].empty());
   EXPECT_EQ(cs["extra"]["init"], c1["extra"]["init"]);
 
-  // Two snapshots of one run (its exports after two epochs: one command, the later
-  // with more time so far) and another run: the first run's time counts once, at
-  // its latest snapshot.
+  // Two snapshots of one run (its exports into one --out folder, the later one after
+  // a resume, with more time so far) and another run: the first run's time counts
+  // once, at its latest snapshot.
   const double t1 = c1["training_time_s"].get<double>(), t2 = c2["training_time_s"].get<double>();
   std::vector<fs::path> snapshots;
-  for (const double fraction : {0.5, 1.0}) {
+  for (const auto& [fraction, command] : {std::pair{0.5, "openmocap train --out run11 --seed 11"},
+                                          std::pair{1.0, "openmocap train --out run11 --seed 11 --resume"}}) {
     const fs::path s = test::temp_dir("trainer_avg_snapshot");
     fs::copy(runs[0], s, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
     Json card = c1;
-    card["command"] = "openmocap train --out run11 --seed 11";
+    card["command"] = command;
     card["training_time_s"] = fraction * t1;
     save_json(s / "model.json", card);
     snapshots.push_back(s);
