@@ -18,7 +18,6 @@ Only the Python standard library: an .npz is a zip of .npy members.
 import argparse
 import ast
 import os
-import shlex
 import struct
 import sys
 import zipfile
@@ -91,11 +90,11 @@ def mean_array(where, raws):
 
 
 def run_folder(command):
-    """The --out folder of a training command: one run, whatever it was resumed with."""
-    try:
-        words = shlex.split(command)
-    except ValueError:
-        return command
+    """The --out folder of a training command: one run, whatever it was resumed with.
+
+    The trainer records its command as its arguments joined by spaces, unquoted.
+    """
+    words = command.split()
     for i, w in enumerate(words):
         if w == "--out" and i + 1 < len(words):
             return words[i + 1]
@@ -115,7 +114,7 @@ def own_training_time(cards):
     """
     by_run = {}
     for i, c in enumerate(cards):
-        key = run_folder(c["command"]) if c.get("command") else f"(no command) {i}"
+        key = run_folder(c.get("command", "")) or i  # no command: a run of its own
         by_run[key] = max(by_run.get(key, 0), c.get("training_time_s", 0))
     return sum(by_run.values())
 
