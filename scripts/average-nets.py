@@ -16,17 +16,14 @@ refinement until `openmocap refine-calibrate --write-card`.
 Only the Python standard library: an .npz is a zip of .npy members.
 """
 import argparse
-import ast
 import os
-import struct
 import sys
 import zipfile
 from array import array
 
-from model_dir import init_model, load_card, open_npz, run, save_card
+from model_dir import init_model, load_card, open_npz, parse_npy, run, save_card
 from model_dir import fail as tool_fail
 
-MAGIC = b"\x93NUMPY"
 # .npy dtypes this script can average, and the array typecode of each.
 TYPECODES = {"<f4": "f", "<f8": "d"}
 # The nets a model holds: the prefix of their arrays' names in model.npz.
@@ -42,26 +39,6 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message):
         fail(f"{message} (average-nets.py --help)")
-
-
-def parse_npy(where, raw):
-    """(header bytes, dtype, shape, data bytes) of one .npy member."""
-    if not raw.startswith(MAGIC) or len(raw) < 10:
-        fail(f"{where}: not an .npy array")
-    major = raw[6]
-    if major == 1:
-        (hlen,), start = struct.unpack("<H", raw[8:10]), 10
-    elif major in (2, 3):
-        (hlen,), start = struct.unpack("<I", raw[8:12]), 12
-    else:
-        fail(f"{where}: .npy version {major} is not known")
-    try:
-        header = ast.literal_eval(raw[start:start + hlen].decode("latin1"))
-    except (ValueError, SyntaxError) as e:
-        fail(f"{where}: unreadable .npy header ({e})")
-    if not isinstance(header, dict) or header.get("fortran_order"):
-        fail(f"{where}: only C-order .npy arrays are read")
-    return raw[:start + hlen], header.get("descr"), tuple(header.get("shape", ())), raw[start + hlen:]
 
 
 def mean_array(where, raws):

@@ -1,9 +1,12 @@
-"""What scripts/merge-nets.py and scripts/average-nets.py share: reading a
-model folder (model.json card, model.npz weights) with one clear error
-naming the file, and the card's init record. Only the Python standard
-library: an .npz is a zip of .npy members."""
+"""What scripts/merge-nets.py, scripts/average-nets.py and bench/hand_prior.py
+share: reading a model folder (model.json card, model.npz weights) and the
+.npy members of an .npz with one clear error naming the file, and the card's
+init record. Only the Python standard library: an .npz is a zip of .npy
+members."""
+import ast
 import json
 import os
+import struct
 import sys
 import zipfile
 
@@ -33,6 +36,29 @@ def open_npz(d):
         return p, zipfile.ZipFile(p)
     except (OSError, zipfile.BadZipFile) as e:
         raise ModelDirError(f"{p}: {e}") from e
+
+
+MAGIC = b"\x93NUMPY"
+
+
+def parse_npy(where, raw):
+    """(header bytes, dtype, shape, data bytes) of one .npy member; where names it in errors."""
+    if not raw.startswith(MAGIC) or len(raw) < 10:
+        raise ModelDirError(f"{where}: not an .npy array")
+    major = raw[6]
+    if major == 1:
+        (hlen,), start = struct.unpack("<H", raw[8:10]), 10
+    elif major in (2, 3):
+        (hlen,), start = struct.unpack("<I", raw[8:12]), 12
+    else:
+        raise ModelDirError(f"{where}: .npy version {major} is not known")
+    try:
+        header = ast.literal_eval(raw[start:start + hlen].decode("latin1"))
+    except (ValueError, SyntaxError) as e:
+        raise ModelDirError(f"{where}: unreadable .npy header ({e})") from e
+    if not isinstance(header, dict) or header.get("fortran_order"):
+        raise ModelDirError(f"{where}: only C-order .npy arrays are read")
+    return raw[:start + hlen], header.get("descr"), tuple(header.get("shape", ())), raw[start + hlen:]
 
 
 def init_model(card):
