@@ -26,10 +26,10 @@ import os
 import subprocess
 import sys
 import zipfile
-from array import array
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
-from model_dir import ModelDirError, parse_npy  # noqa: E402
+from model_dir import ModelDirError, npy_values, parse_npy  # noqa: E402
+from model_dir import fail as tool_fail  # noqa: E402
 
 HAND_JOINTS = {"LeftHand": "LeftForeArm", "LeftFingerBase": "LeftHand",
                "RightHand": "RightForeArm", "RightFingerBase": "RightHand"}
@@ -38,8 +38,7 @@ TYPECODES = {"<f4": "f", "<i4": "i", "|u1": "B"}
 
 
 def fail(msg):
-    print(f"hand_prior: {msg}", file=sys.stderr)
-    sys.exit(1)
+    tool_fail("hand_prior", msg)
 
 
 def load_npz(path, keys):
@@ -56,11 +55,7 @@ def load_npz(path, keys):
             fail(f"{path}: no array '{k}'")
         _, dtype, shape, data = parse_npy(f"{path}:{k}.npy", raw)
         if dtype in TYPECODES:
-            a = array(TYPECODES[dtype])
-            a.frombytes(data)
-            if sys.byteorder != "little":
-                a.byteswap()
-            out[k] = (a, shape)
+            out[k] = (npy_values(f"{path}:{k}.npy", TYPECODES[dtype], data), shape)
         elif isinstance(dtype, str) and dtype.startswith("<U"):
             n = int(dtype[2:]) * 4
             out[k] = ([data[i:i + n].decode("utf-32-le").rstrip("\0") for i in range(0, len(data), n)], shape)

@@ -21,7 +21,7 @@ import sys
 import zipfile
 from array import array
 
-from model_dir import init_model, load_card, open_npz, parse_npy, run, save_card
+from model_dir import init_model, load_card, npy_values, open_npz, parse_npy, run, save_card
 from model_dir import fail as tool_fail
 
 # .npy dtypes this script can average, and the array typecode of each.
@@ -50,16 +50,7 @@ def mean_array(where, raws):
             fail(f"{w}: dtype {d} shape {s}, but {where[0]} has dtype {dtype} shape {shape}")
     if dtype not in TYPECODES:
         fail(f"{where[0]}: dtype {dtype} cannot be averaged (only {', '.join(TYPECODES)})")
-    values = []
-    for (_, _, _, data), w in zip(parsed, where):
-        a = array(TYPECODES[dtype])
-        try:
-            a.frombytes(data)
-        except ValueError as e:
-            fail(f"{w}: truncated array data ({e})")
-        if sys.byteorder != "little":
-            a.byteswap()
-        values.append(a)
+    values = [npy_values(w, TYPECODES[dtype], data) for (_, _, _, data), w in zip(parsed, where)]
     out = array(TYPECODES[dtype], (sum(column) / len(values) for column in zip(*values)))
     if sys.byteorder != "little":
         out.byteswap()

@@ -9,6 +9,9 @@ import os
 import struct
 import sys
 import zipfile
+from array import array
+
+MAGIC = b"\x93NUMPY"
 
 
 class ModelDirError(Exception):
@@ -38,9 +41,6 @@ def open_npz(d):
         raise ModelDirError(f"{p}: {e}") from e
 
 
-MAGIC = b"\x93NUMPY"
-
-
 def parse_npy(where, raw):
     """(header bytes, dtype, shape, data bytes) of one .npy member; where names it in errors."""
     if not raw.startswith(MAGIC) or len(raw) < 10:
@@ -59,6 +59,18 @@ def parse_npy(where, raw):
     if not isinstance(header, dict) or header.get("fortran_order"):
         raise ModelDirError(f"{where}: only C-order .npy arrays are read")
     return raw[:start + hlen], header.get("descr"), tuple(header.get("shape", ())), raw[start + hlen:]
+
+
+def npy_values(where, typecode, data):
+    """The little-endian data bytes of an .npy member as an array of typecode, in host order."""
+    a = array(typecode)
+    try:
+        a.frombytes(data)
+    except ValueError as e:
+        raise ModelDirError(f"{where}: truncated array data ({e})") from e
+    if sys.byteorder != "little":
+        a.byteswap()
+    return a
 
 
 def init_model(card):
